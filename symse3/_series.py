@@ -74,6 +74,16 @@ def _closed(name: str, t, th, inv_th, sh, ch):
     }[name]()
 
 
+def blend(cond, a, b):
+    """``a`` where ``cond`` (a 0/1 comparison result) is 1, else ``b``, without a branch.
+
+    ``cond * a + (1 - cond) * b`` is exact for finite ``a`` and ``b``; unlike ``if_else`` it
+    compiles to arithmetic, not to a jump that random inputs mispredict. Only for branches
+    whose values and derivatives are finite on the whole domain.
+    """
+    return cond * a + (1 - cond) * b
+
+
 def horner(coeffs, t):
     acc = coeffs[-1]
     for c in reversed(coeffs[:-1]):

@@ -16,7 +16,7 @@ import numpy as np
 
 from symse3 import so3
 from symse3._dual import check_numeric, dual
-from symse3._series import SERIES, coefficients, horner
+from symse3._series import SERIES, blend, coefficients, horner
 
 __all__ = ["hat", "vee", "exp", "log", "inv", "Ad", "ad", "coad", "right_jacobian",
            "right_jacobian_inv", "compose", "pose", "rotation", "translation", "to_pin",
@@ -95,18 +95,21 @@ def log(g):
     >>> log(exp([0.1, 0.2, 0.3, 1.0, 2.0, 3.0])).round(12)
     array([0.1, 0.2, 0.3, 1. , 2. , 3. ])
     """
-    omega, theta, s, c, small = so3._log_parts(g[:3, :3])
-    # J_l(omega)^-1 = I - omega^/2 + D omega^2, D = (1 - (theta/2) cot(theta/2)) / theta^2, with
-    # cot(theta/2) = (1 + c)/s = s/(1 - c), each form used where it has no cancellation.
-    # With cot(theta/2) = num/den: D = (2 den - theta num) / (2 den theta^2), one division.
-    t = ca.dot(omega, omega)
-    positive = c > 0
-    num, den = ca.if_else(positive, 1 + c, s), ca.if_else(positive, s, 1 - c)
-    d_closed = (2 * den - theta * num) / (2 * den * ca.if_else(small, 1, theta * theta))
-    D = ca.if_else(small, horner(SERIES["D"][1], t), d_closed)
-    W = _skew(omega)
+    k, u, theta, s, c, n2, small = so3._log_parts(g[:3, :3])
+    # With omega = k u and theta^2 = k^2 |u|^2: v = p - (k/2) u^ p + D k^2 u^ u^ p, where
+    # D = (1 - (theta/2) cot(theta/2)) / theta^2 and cot(theta/2) = (1 + c)/s = s/(1 - c), each
+    # form used where it has no cancellation. With cot(theta/2) = num/den,
+    # D k^2 = (2 den - theta num) / (2 den |u|^2): its division, like u^ p and u^ u^ p, does not
+    # wait for theta.
+    num, den = 1 + c + s, 1 - c + s
+    k2 = k * k
+    dk2_closed = (2 * den - theta * num) * (1 / (2 * den * n2))
+    t = k2 * ca.dot(u, u)  # theta^2 (n2 is 1 where small)
+    dk2 = blend(small, horner(SERIES["D"][1], t) * k2, dk2_closed)
     p = g[:3, 3]
-    return ca.vertcat(omega, p - 0.5 * (W @ p) + D * (W @ (W @ p)))
+    U = _skew(u)
+    Up = U @ p
+    return ca.vertcat(k * u, p - (0.5 * k) * Up + dk2 * (U @ Up))
 
 
 @dual("pose")

@@ -14,17 +14,14 @@ import casadi as ca
 import numpy as np
 
 from symse3._dual import check_numeric, dual
-from symse3._series import coefficients, horner
+from symse3._series import blend, coefficients, horner
 
 __all__ = ["hat", "vee", "exp", "log", "right_jacobian", "right_jacobian_inv", "left_jacobian",
            "left_jacobian_inv", "project", "angle"]
 
-# Below this value of sin(theta)^2 (and with cos(theta) > 0) the logarithm uses the series of
-# asin(s)/s, which keeps it smooth at the identity.
-_LOG_SMALL = 0.01
-# Above this angle (cos(theta) < -1/2) the logarithm takes the axis from the symmetric part of R,
-# which stays accurate where sin(theta) -> 0 at theta = pi.
-_LOG_NEAR_PI_COS = -0.5
+# Above this cos(theta), i.e. where sin(theta)^2 < 0.01 and cos(theta) > 0, the logarithm uses
+# the series of asin(s)/s, which keeps it smooth at the identity (one comparison, not two).
+_LOG_SMALL_COS = float(np.sqrt(0.99))
 # asin(s)/s = sum_k c_k s^(2k), c_k = (2k)! / (4^k (k!)^2 (2k+1)); the first omitted term,
 # c_8 s^16, is 1.2e-18 at the switch s^2 = 0.01
 _ASIN_OVER_S = [1.0, 1 / 6, 3 / 40, 5 / 112, 35 / 1152, 63 / 2816, 231 / 13312, 143 / 10240]
@@ -73,48 +70,55 @@ def exp(omega):
     return ca.DM.eye(3) + A * W + B * (W @ W)
 
 
+def _angle(s, c):
+    """``atan2(s, c)`` for ``s >= 0``, ``s^2 + c^2 = 1``: theta in [0, pi].
+
+    As an offset of 0, pi/2 or pi plus one ``atan`` of a ratio in [-1, 1] whose denominator is
+    at least 1/sqrt(2): the C library's ``atan`` is several times faster than its ``atan2``.
+    """
+    steep = s > ca.fabs(c)  # pi/4 < theta < 3 pi/4: theta = pi/2 - atan(c/s)
+    ratio = blend(steep, -c, s) / blend(steep, s, c)
+    return blend(steep, np.pi / 2, (c < 0) * np.pi) + ca.atan(ratio)
+
+
 def _log_parts(R):
-    """The principal logarithm of R and the quantities the SE(3) logarithm reuses.
+    """The principal logarithm of R as ``omega = k u``, and what the SE(3) logarithm reuses.
 
-    Returns ``(omega, theta, s, c, small)`` with ``s = sin(theta)`` (set to 1 where the series
-    branch is taken), ``c = cos(theta)`` and ``small`` the flag of the series branch.
+    Returns ``(k, u, theta, s, c, n2, small)``: ``s = sin(theta)`` (1 where the series branch is
+    taken), ``c = cos(theta)``, ``n2 = |u|^2`` and ``small`` the flag of the series branch.
 
-    Every branch is ``omega = k * u``: ``u = vee(R)`` with ``k = asin(s)/s`` (series) or
+    Every branch is ``omega = k u``: ``u = vee(R)`` with ``k = asin(s)/s`` (series) or
     ``theta/s``, or near pi ``u`` = a column of the symmetric part with ``k = +-theta / |u|``.
-    So the three branches cost one division and three selections of a component, not three
-    nested selections per component (CasADi's SX if_else evaluates every branch).
+    So the three branches cost one selection per component, not three nested selections
+    (CasADi's SX if_else evaluates every branch), and ``1/|u|`` is divided out while the angle
+    is computed.
     """
     w = 0.5 * ca.vertcat(R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1])  # sin(th) axis
     c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1)
     s2 = ca.dot(w, w)
-    small = ca.logic_and(s2 < _LOG_SMALL, c > 0)
-    near_pi = c < _LOG_NEAR_PI_COS
+    # the branches are blended, not jumped to: inputs from all over SO(3) pick them at random
+    small = c > _LOG_SMALL_COS
 
-    # near the identity: theta/sin(theta) as a series in s^2 = sin(theta)^2, smooth at R = I
-    series = horner(_ASIN_OVER_S, s2)
+    # s = 0 only at exactly pi, where it is not divided by
+    s = ca.sqrt(blend(small, 1, s2))
+    theta = _angle(s, c)
 
-    # theta from atan2 (s = 0 only at exactly pi, where it is not divided by)
-    s = ca.sqrt(ca.if_else(small, 1, s2))
-    theta = ca.atan2(s, c)
-
-    # near pi: the symmetric part (R + R^T)/2 - c I = (1 - c) a a^T; its column k of largest
-    # diagonal entry b_k is (1 - c) a_k a with norm sqrt(b_k (1 - c)); the sign of the axis
-    # is fixed by the skew part (positive at exactly pi)
+    # The symmetric part (R + R^T)/2 - c I is (1 - c) a a^T; its column k of largest diagonal
+    # entry is (1 - c) a_k a with |a_k| >= 1/sqrt(3). Turned along w (positive at exactly pi)
+    # and added to w it gives u = (sin(theta) + (1 - c) |a_k|) a: a positive multiple of the
+    # axis that stays long at pi, where w vanishes. The series branch takes u = w.
     b = ca.vertcat(R[0, 0] - c, R[1, 1] - c, R[2, 2] - c)
     sym01, sym02, sym12 = (0.5 * (R[0, 1] + R[1, 0]), 0.5 * (R[0, 2] + R[2, 0]),
                            0.5 * (R[1, 2] + R[2, 1]))
-    pick0 = ca.logic_and(b[0] >= b[1], b[0] >= b[2])
+    pick0 = (b[0] >= b[1]) * (b[0] >= b[2])
     pick1 = b[1] >= b[2]
-    col = ca.if_else(pick0, ca.vertcat(b[0], sym01, sym02),
-                     ca.if_else(pick1, ca.vertcat(sym01, b[1], sym12),
-                                ca.vertcat(sym02, sym12, b[2])))
-    bkk = ca.if_else(pick0, b[0], ca.if_else(pick1, b[1], b[2]))
-    sign = ca.if_else(ca.dot(col, w) < 0, -1, 1)
-
-    u = ca.if_else(near_pi, col, w)
-    norm_u = ca.if_else(near_pi, ca.sqrt(bkk * (1 - c)), s)
-    k = ca.if_else(small, series, ca.if_else(near_pi, sign, 1) * theta / norm_u)
-    return k * u, theta, s, c, small
+    col = blend(pick0, ca.vertcat(b[0], sym01, sym02),
+                blend(pick1, ca.vertcat(sym01, b[1], sym12), ca.vertcat(sym02, sym12, b[2])))
+    turn = (1 - small) * (1 - 2 * (ca.dot(col, w) < 0))
+    u = w + turn * col
+    n2 = blend(small, 1, ca.dot(u, u))  # |u|^2 > 0 outside the series branch
+    k = blend(small, horner(_ASIN_OVER_S, s2), theta * (ca.sqrt(n2) / n2))
+    return k, u, theta, s, c, n2, small
 
 
 @dual("rot")
@@ -131,7 +135,8 @@ def log(R):
     >>> log(exp([0.3, -0.2, 0.1])).round(12)
     array([ 0.3, -0.2,  0.1])
     """
-    return _log_parts(R)[0]
+    k, u, *_ = _log_parts(R)
+    return k * u
 
 
 @dual("vec3")
@@ -192,7 +197,7 @@ def left_jacobian_inv(omega):
 def angle(R):
     """The rotation angle theta in [0, pi] of R (accurate also near 0 and pi)."""
     w = vee(R)
-    return ca.atan2(ca.sqrt(ca.dot(w, w)), 0.5 * (ca.trace(R) - 1))
+    return _angle(ca.sqrt(ca.dot(w, w)), 0.5 * (ca.trace(R) - 1))
 
 
 def project(R) -> np.ndarray:
