@@ -73,7 +73,7 @@ def main(argv=None) -> None:
     third = {"forward_dynamics": tau, "inverse_dynamics": ddq}
     inputs = {"forward_dynamics": 3, "mass_matrix": 1, "inverse_dynamics": 3, "jacobian": 1}
     print(f"{robot!r}; batch N = {N}; pinocchio {pin.__version__}; C: "
-          f"{codegen.find_compiler()} {' '.join(codegen.CFLAGS)}")
+          f"{codegen.find_compiler()} {' '.join(codegen.compile_flags(codegen.find_compiler()))}")
 
     rows = []
     for name, (pin_name, pin_fn) in _pin_calls(robot).items():

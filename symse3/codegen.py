@@ -1,14 +1,18 @@
 """Generate C from CasADi Functions, compile it, and load it back.
 
 ``build([f, g], "name")`` writes ``name.c`` and ``name.h`` with CasADi's CodeGenerator, compiles
-them with the system C compiler (``-O3 -fPIC -shared``) and loads the library with
-``casadi.external``. Libraries are cached by a hash of the generated source and the compiler
-command, so an unchanged function is never recompiled; the compiled file is moved into place
-atomically, which makes concurrent builds of the same source safe.
+them with the system C compiler (``-O3 -fPIC -shared``, plus ``-march=native`` where the compiler
+has it: the library is loaded on the machine that built it, and FMA/AVX make the SE(3) maps
+10-25 % faster) and loads the library with ``casadi.external``. Libraries are cached by a hash of
+the generated source, the compiler command and the CPU that ``-march=native`` resolved to, so an
+unchanged function is never recompiled and a cache shared between machines never hands one a
+library built for another; the compiled file is moved into place atomically, which makes
+concurrent builds of the same source safe.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import shutil
@@ -21,9 +25,10 @@ from pathlib import Path
 import casadi as ca
 
 __all__ = ["build", "generate", "CompiledLibrary", "CompilerNotFound", "CompileError", "cache_dir",
-           "find_compiler"]
+           "find_compiler", "compile_flags", "native_target"]
 
 CFLAGS = ["-O3", "-fPIC", "-shared"]
+NATIVE = "-march=native"
 
 
 class CompilerNotFound(RuntimeError):
@@ -51,6 +56,21 @@ def find_compiler() -> str:
         "no C compiler found (looked for " + ", ".join(candidates) + "). Install one, e.g. "
         "'apt-get install gcc' on Debian/Ubuntu, 'xcode-select --install' on macOS, or set CC."
     )
+
+
+@functools.cache
+def native_target(cc: str) -> str:
+    """What ``cc -march=native`` resolves to on this machine (the compiler's own expansion of the
+    flag, e.g. ``-march=rocketlake -mavx2 -mfma ...``), or ``""`` if ``cc`` does not accept it."""
+    proc = subprocess.run([cc, NATIVE, "-###", "-E", "-x", "c", os.devnull],
+                          capture_output=True, text=True)
+    return proc.stderr if proc.returncode == 0 else ""
+
+
+def compile_flags(cc: str, native: bool = True) -> list[str]:
+    """The flags :func:`build` compiles with: :data:`CFLAGS`, and ``-march=native`` if asked for
+    and ``cc`` has it."""
+    return [*CFLAGS, NATIVE] if native and native_target(cc) else list(CFLAGS)
 
 
 @dataclass
@@ -97,10 +117,10 @@ def generate(functions, name: str, directory) -> tuple[Path, Path]:
     return directory / (name + ".c"), directory / (name + ".h")
 
 
-def _compile(cc: str, c_file: Path, library: Path) -> None:
+def _compile(cc: str, flags: list[str], c_file: Path, library: Path) -> None:
     fd, tmp = tempfile.mkstemp(suffix=".so", dir=library.parent)
     os.close(fd)
-    cmd = [cc, *CFLAGS, str(c_file), "-o", tmp, "-lm"]
+    cmd = [cc, *flags, str(c_file), "-o", tmp, "-lm"]
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
@@ -111,7 +131,7 @@ def _compile(cc: str, c_file: Path, library: Path) -> None:
             os.unlink(tmp)
 
 
-def build(functions, name: str, directory=None) -> CompiledLibrary:
+def build(functions, name: str, directory=None, native: bool = True) -> CompiledLibrary:
     """Generate, compile and load C code for one or more ``casadi.Function`` objects.
 
     Parameters
@@ -122,6 +142,9 @@ def build(functions, name: str, directory=None) -> CompiledLibrary:
     directory : path, optional
         Where ``<name>.c``, ``<name>.h`` and the library are written. By default a folder of the
         cache named after the content hash.
+    native : bool
+        Compile for this machine's CPU (``-march=native``, if the compiler has it). Pass False
+        for a library that is to run on other machines of the same architecture.
 
     Returns
     -------
@@ -141,11 +164,14 @@ def build(functions, name: str, directory=None) -> CompiledLibrary:
     if not name.isidentifier():
         raise ValueError(f"build: name must be a C identifier, got {name!r}")
     cc = find_compiler()
+    flags = compile_flags(cc, native)
+    target = native_target(cc) if NATIVE in flags else ""
 
     with tempfile.TemporaryDirectory() as tmp:
         c_tmp, h_tmp = generate(functions, name, Path(tmp))
         source = c_tmp.read_bytes() + h_tmp.read_bytes()
-        digest = hashlib.sha256(source + " ".join([cc, *CFLAGS]).encode()).hexdigest()[:16]
+        key = source + " ".join([cc, *flags, target]).encode()
+        digest = hashlib.sha256(key).hexdigest()[:16]
         out = Path(directory) if directory is not None else cache_dir() / f"{name}-{digest}"
         out.mkdir(parents=True, exist_ok=True)
         c_file, header = out / c_tmp.name, out / h_tmp.name
@@ -156,7 +182,7 @@ def build(functions, name: str, directory=None) -> CompiledLibrary:
                 shutil.copyfile(src, staged)
                 os.replace(staged, dst)
     if not library.exists():
-        _compile(cc, c_file, library)
+        _compile(cc, flags, c_file, library)
     loaded = {f.name(): ca.external(f.name(), str(library)) for f in functions}
     return CompiledLibrary(name, c_file, header, library, loaded)
 
@@ -197,6 +223,10 @@ int main(int argc, char** argv) {
   }
   double* times = malloc(sizeof(double) * repeats);
   volatile double sink = 0;
+  /* warm up (page faults of fresh buffers, CPU clock ramp) before anything is timed */
+  for (double t_end = now() + atof(argv[4]); now() < t_end;) {
+    %(f)s(arg, res, iw, w, 0); sink += res[0][0];
+  }
   for (long r = 0; r < repeats; ++r) {
     double t0 = now();
     for (long k = 0; k < inner; ++k) { %(f)s(arg, res, iw, w, 0); sink += res[0][0]; }
@@ -209,13 +239,16 @@ int main(int argc, char** argv) {
 """
 
 
-def time_c(function: ca.Function, inputs, inner: int = 1, repeats: int = 21) -> float:
+def time_c(function: ca.Function, inputs, inner: int = 1, repeats: int = 21,
+           warmup: float = 0.2) -> float:
     """Median wall time in seconds of one call of ``function``'s generated C, timed in C.
 
     A small C program (no Python in the loop) is generated next to the function's code, fed
-    ``inputs`` (one array per input, dense column-major), and run; it calls the function
-    ``inner`` times per sample and reports the median over ``repeats`` samples. Used by the
-    benchmarks in ``bench/`` to report the cost of generated code as a user's C loop sees it.
+    ``inputs`` (one array per input, dense column-major), and run; it calls the function for
+    ``warmup`` seconds untimed (the first passes over fresh buffers pay page faults and a slow
+    CPU clock: up to 2x on a VM), then ``inner`` times per sample, and reports the median over
+    ``repeats`` samples. Used by the benchmarks in ``bench/`` to report the cost of generated
+    code as a user's C loop sees it in steady state.
     """
     import numpy as np
 
@@ -227,7 +260,9 @@ def time_c(function: ca.Function, inputs, inner: int = 1, repeats: int = 21) -> 
         harness.write_text(text)
     if not exe.exists() or exe.stat().st_mtime < harness.stat().st_mtime:
         staged = exe.with_name(exe.name + f".{os.getpid()}.tmp")
-        cmd = [find_compiler(), "-O3", str(harness), str(lib.c_file), "-o", str(staged), "-lm"]
+        cc = find_compiler()
+        flags = [f for f in compile_flags(cc) if f not in ("-fPIC", "-shared")]
+        cmd = [cc, *flags, str(harness), str(lib.c_file), "-o", str(staged), "-lm"]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
             raise CompileError(f"{' '.join(cmd)} failed:\n{proc.stderr.strip()}")
@@ -239,7 +274,7 @@ def time_c(function: ca.Function, inputs, inner: int = 1, repeats: int = 21) -> 
     with tempfile.NamedTemporaryFile(suffix=".bin", delete=False) as fh:
         fh.write(data)
     try:
-        out = subprocess.run([str(exe), fh.name, str(inner), str(repeats)],
+        out = subprocess.run([str(exe), fh.name, str(inner), str(repeats), str(warmup)],
                              capture_output=True, text=True, check=True)
     finally:
         os.unlink(fh.name)

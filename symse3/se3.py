@@ -97,10 +97,10 @@ def log(g):
     """
     k, u, theta, s, c, n2, small = so3._log_parts(g[:3, :3])
     # With omega = k u and theta^2 = k^2 |u|^2: v = p - (k/2) u^ p + D k^2 u^ u^ p, where
-    # D = (1 - (theta/2) cot(theta/2)) / theta^2 and cot(theta/2) = (1 + c)/s = s/(1 - c), each
-    # form used where it has no cancellation. With cot(theta/2) = num/den,
-    # D k^2 = (2 den - theta num) / (2 den |u|^2): its division, like u^ p and u^ u^ p, does not
-    # wait for theta.
+    # D = (1 - (theta/2) cot(theta/2)) / theta^2, and cot(theta/2) = (1 + c)/s = s/(1 - c) is
+    # taken as their mediant num/den (sums of non-negative terms: no cancellation at any angle).
+    # Then D k^2 = (2 den - theta num) / (2 den |u|^2): its division, like u^ p and u^ u^ p, does
+    # not wait for theta.
     num, den = 1 + c + s, 1 - c + s
     k2 = k * k
     dk2_closed = (2 * den - theta * num) * (1 / (2 * den * n2))

@@ -14,7 +14,7 @@ import casadi as ca
 import numpy as np
 
 from symse3._dual import check_numeric, dual
-from symse3._series import blend, coefficients, horner
+from symse3._series import blend, coefficients, horner, quadrant_angle
 
 __all__ = ["hat", "vee", "exp", "log", "right_jacobian", "right_jacobian_inv", "left_jacobian",
            "left_jacobian_inv", "project", "angle"]
@@ -59,7 +59,7 @@ def vee(W):
 def exp(omega):
     """Rodrigues' formula ``exp(omega^) = I + A omega^ + B omega^2`` (rotation geodesics, eq. 7).
 
-    >>> exp([0.0, 0.0, np.pi / 2]).round(12)
+    >>> exp([0.0, 0.0, np.pi / 2]).round(12) + 0.0  # (+ 0.0: no -0.0)
     array([[ 0., -1.,  0.],
            [ 1.,  0.,  0.],
            [ 0.,  0.,  1.]])
@@ -71,54 +71,62 @@ def exp(omega):
 
 
 def _angle(s, c):
-    """``atan2(s, c)`` for ``s >= 0``, ``s^2 + c^2 = 1``: theta in [0, pi].
+    """The angle theta in [0, pi] with ``sin(theta) = s >= 0`` and ``cos(theta) = c``.
 
-    As an offset of 0, pi/2 or pi plus one ``atan`` of a ratio in [-1, 1] whose denominator is
-    at least 1/sqrt(2): the C library's ``atan`` is several times faster than its ``atan2``.
+    ``theta / 2`` is the angle of the vector ``(1 + c + s, 1 - c + s)``: its tangent is the
+    mediant of ``tan(theta/2) = (1 - c)/s = s/(1 + c)``, and both components are sums of
+    non-negative terms, so accurate at every angle (the first is 0 at pi). The angle is taken
+    by :func:`symse3._series.quadrant_angle`, polynomials without calls or jumps (glibc's
+    ``atan2`` alone costs 20 ns).
     """
-    steep = s > ca.fabs(c)  # pi/4 < theta < 3 pi/4: theta = pi/2 - atan(c/s)
-    ratio = blend(steep, -c, s) / blend(steep, s, c)
-    return blend(steep, np.pi / 2, (c < 0) * np.pi) + ca.atan(ratio)
+    # c may pass -1 by rounding (or by the 1e-9 tolerance of a rotation): clamp 1 + c at 0
+    one_plus_c = 1 + c
+    return 2 * quadrant_angle(1 - c + s, 0.5 * (one_plus_c + ca.fabs(one_plus_c)) + s)
 
 
 def _log_parts(R):
     """The principal logarithm of R as ``omega = k u``, and what the SE(3) logarithm reuses.
 
     Returns ``(k, u, theta, s, c, n2, small)``: ``s = sin(theta)`` (1 where the series branch is
-    taken), ``c = cos(theta)``, ``n2 = |u|^2`` and ``small`` the flag of the series branch.
+    taken), ``c = cos(theta)``, ``n2 = |u|^2`` (1 where small) and ``small`` the flag of the
+    series branch.
 
-    Every branch is ``omega = k u``: ``u = vee(R)`` with ``k = asin(s)/s`` (series) or
-    ``theta/s``, or near pi ``u`` = a column of the symmetric part with ``k = +-theta / |u|``.
-    So the three branches cost one selection per component, not three nested selections
-    (CasADi's SX if_else evaluates every branch), and ``1/|u|`` is divided out while the angle
-    is computed.
+    ``u`` is the skew part ``w = sin(theta) a`` plus a multiple of the axis taken from the
+    symmetric part, which stays long at pi where ``w`` vanishes; ``k = theta/|u|``, or near the
+    identity ``u = w`` and ``k = asin(s)/s`` as a series in ``s^2`` (smooth there, so exact
+    derivatives at rest). The cases are blended, not branched to, and the only comparison is
+    that for the series (rarely true in a random batch, so predicted well): the generated C has
+    no jump that random rotations mispredict. ``1/|u|`` is divided out while the angle is
+    computed.
     """
     w = 0.5 * ca.vertcat(R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1])  # sin(th) axis
     c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1)
     s2 = ca.dot(w, w)
-    # the branches are blended, not jumped to: inputs from all over SO(3) pick them at random
     small = c > _LOG_SMALL_COS
-
-    # s = 0 only at exactly pi, where it is not divided by
     s = ca.sqrt(blend(small, 1, s2))
     theta = _angle(s, c)
 
-    # The symmetric part (R + R^T)/2 - c I is (1 - c) a a^T; its column k of largest diagonal
-    # entry is (1 - c) a_k a with |a_k| >= 1/sqrt(3). Turned along w (positive at exactly pi)
-    # and added to w it gives u = (sin(theta) + (1 - c) |a_k|) a: a positive multiple of the
-    # axis that stays long at pi, where w vanishes. The series branch takes u = w.
-    b = ca.vertcat(R[0, 0] - c, R[1, 1] - c, R[2, 2] - c)
-    sym01, sym02, sym12 = (0.5 * (R[0, 1] + R[1, 0]), 0.5 * (R[0, 2] + R[2, 0]),
-                           0.5 * (R[1, 2] + R[2, 1]))
-    pick0 = (b[0] >= b[1]) * (b[0] >= b[2])
-    pick1 = b[1] >= b[2]
-    col = blend(pick0, ca.vertcat(b[0], sym01, sym02),
-                blend(pick1, ca.vertcat(sym01, b[1], sym12), ca.vertcat(sym02, sym12, b[2])))
-    turn = (1 - small) * (1 - 2 * (ca.dot(col, w) < 0))
-    u = w + turn * col
-    n2 = blend(small, 1, ca.dot(u, u))  # |u|^2 > 0 outside the series branch
+    # The symmetric part (R + R^T)/2 - c I = (1 - c) a a^T has columns (1 - c) a_k a. Summed
+    # with signs that align each with the sum so far they give (1 - c)(|a_0| + |a_1| + |a_2|) a
+    # up to one sign: never shorter than (1 - c) |a| = 1 - c, without picking a column.
+    sym = ca.vertcat(
+        ca.horzcat(R[0, 0] - c, 0.5 * (R[0, 1] + R[1, 0]), 0.5 * (R[0, 2] + R[2, 0])),
+        ca.horzcat(0.5 * (R[0, 1] + R[1, 0]), R[1, 1] - c, 0.5 * (R[1, 2] + R[2, 1])),
+        ca.horzcat(0.5 * (R[0, 2] + R[2, 0]), 0.5 * (R[1, 2] + R[2, 1]), R[2, 2] - c))
+    axis = sym[:, 0]
+    for j in (1, 2):
+        axis = axis + _sign(ca.dot(axis, sym[:, j])) * sym[:, j]
+    # turned along w, and added to it: u = (sin(theta) + (1 - c) sum |a_k|) a
+    u = w + (1 - small) * _sign(ca.dot(axis, w)) * axis
+    n2 = blend(small, 1, ca.dot(u, u))  # |u|^2 >= (1 - c)^2 > 0 outside the series branch
     k = blend(small, horner(_ASIN_OVER_S, s2), theta * (ca.sqrt(n2) / n2))
     return k, u, theta, s, c, n2, small
+
+
+def _sign(x):
+    """+1 or -1 as the sign of x, +1 for |x| < 1e-300 (in particular for +-0): copysign, which
+    compiles to bit operations, not to a jump."""
+    return ca.copysign(1, x + 1e-300)
 
 
 @dual("rot")
@@ -126,11 +134,13 @@ def log(R):
     """The principal logarithm: omega with ``exp(omega) = R`` and ``|omega| <= pi`` (the
     rotation part of the logarithmic map of Sections 3.2 and 6.2.1).
 
-    Three branches, each accurate where it is used: a series in ``sin(theta)^2`` near the
-    identity (smooth, so exact derivatives at rest), ``theta / sin(theta) * vee(R)`` in between,
-    and the axis from the symmetric part ``(R + R^T)/2 - cos(theta) I = (1 - cos theta) a a^T``
-    near pi, with the sign of the axis fixed by the skew part (positive at exactly pi). The
-    logarithm is not differentiable at exactly pi (|omega| has a kink there).
+    Near the identity a series in ``sin(theta)^2`` times ``vee(R)`` (smooth, so exact
+    derivatives at rest); elsewhere ``theta`` times the unit axis, taken from the skew part
+    ``vee(R) = sin(theta) a`` plus the axis read off the symmetric part
+    ``(R + R^T)/2 - cos(theta) I = (1 - cos theta) a a^T``, which stays accurate at pi where the
+    skew part vanishes; the skew part fixes the sign. At an exact half-turn (skew part exactly
+    zero) the first axis component is made positive (see docs/conventions.md). The logarithm
+    is not differentiable at exactly pi (|omega| has a kink there).
 
     >>> log(exp([0.3, -0.2, 0.1])).round(12)
     array([ 0.3, -0.2,  0.1])

@@ -118,8 +118,8 @@ def ref_log_se3(g, omega0) -> mp.matrix:
 ANGLES = [("0", 0.0), ("1e-12", 1e-12), ("1e-8", 1e-8), ("1e-4", 1e-4), ("0.5", 0.5),
           ("3.0", 3.0), ("pi-1e-6", np.pi - 1e-6), ("pi", np.pi), ("half-turn", None)]
 # just below and above the switch points of the series (symse3._series: theta^2 = 0.01 and 0.25)
-# and of the logarithm's branches (sin^2 theta = 0.01, cos theta = -1/2), where the closed forms
-# cancel most
+# and of the logarithm's series (sin^2 theta = 0.01), where the closed forms cancel most; and
+# 2 pi/3, where an earlier logarithm switched to its near-pi branch
 SWITCHES = [(f"{name}{sign}1e-9", value + float(sign + "1e-9"))
             for name, value in (("0.1", 0.1), ("asin(0.1)", np.arcsin(0.1)), ("0.5", 0.5),
                                 ("2pi/3", 2 * np.pi / 3)) for sign in "-+"]
@@ -256,15 +256,97 @@ def test_log_matches_reference_and_inverts_exp(backend, group, clib):
         assert excess <= 4 * np.spacing(np.pi), f"|omega| - pi = {excess:.3g} at angle {label}"
 
 
+# beyond the principal range: exp reduces the angle by multiples of 2 pi before its polynomials
+LARGE_ANGLES = [3.5, 2 * np.pi - 1e-6, 2 * np.pi, 2 * np.pi + 1e-6, 10.0, 100.0, 1e4]
+
+
+@functools.cache
+def large_angle_cases():
+    axis, p = AXES[1], TRANSLATIONS[1]
+    with mp.workdps(120):  # expm of a 1e4 rad twist needs the extra digits
+        return [(theta, np.concatenate([theta * axis, p]),
+                 _np(mp.expm(_hat(_mat(np.concatenate([theta * axis, p]))))))
+                for theta in LARGE_ANGLES]
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_exp_beyond_pi_matches_reference(backend, clib):
+    for theta, xi, ref in large_angle_cases():
+        for name, x, r in (("se3_exp", xi, ref), ("so3_exp", xi[:3], ref[:3, :3])):
+            err = np.max(np.abs(evaluate(backend, name, x, clib) - r))
+            assert err <= TOL, f"{name} via {backend} at angle {theta:g}: error {err:.3g}"
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_jacobians_beyond_pi_match_reference(backend, clib):
+    """The Jacobians (not their inverses, singular at 2 pi) up to 10 rad."""
+    for theta, xi, _ in large_angle_cases():
+        if theta > 10:
+            continue
+        with mp.workdps(DPS):
+            X = _mat(xi)
+            refs = {"se3_right_jacobian": _np(_phi1(-_ad(X))),
+                    "so3_right_jacobian": _np(_phi1(-_skew(X[:3]))),
+                    "so3_left_jacobian": _np(_phi1(_skew(X[:3])))}
+        for name, r in refs.items():
+            x = xi if name.startswith("se3") else xi[:3]
+            err = np.max(np.abs(evaluate(backend, name, x, clib) - r))
+            assert err <= TOL, f"{name} via {backend} at angle {theta:g}: error {err:.3g}"
+
+
+def test_half_angle_sincos_is_accurate_relative_to_the_result():
+    """The polynomial sin/cos of the half angle (no libm in the generated C), with one common
+    sign: up to pi within a few ulp relative to the true values, also where those are tiny (so
+    the tiny skew part of exp(float pi a) is right); beyond pi, after the reduction by 2 pi,
+    within a few ulp of 1."""
+    from symse3._series import half_angle_sincos
+
+    th = ca.SX.sym("th")
+    f = ca.Function("f", [th], [*half_angle_sincos(th)])
+    angles = np.concatenate([np.random.default_rng(3).uniform(0, np.pi, 300),
+                             np.random.default_rng(4).uniform(np.pi, 100, 300),
+                             [0.0, 1e-300, 1e-8, np.pi, np.nextafter(np.pi, 4), 2 * np.pi,
+                              3 * np.pi, 1e4]])
+    sh, ch = (out.full().ravel() for out in f.map(len(angles))(angles))
+    with mp.workdps(DPS):
+        for x, s, c in zip(angles, sh, ch, strict=True):
+            ref_s, ref_c = mp.sin(mp.mpf(x) / 2), mp.cos(mp.mpf(x) / 2)
+            sign = 1 if s * ref_s + c * ref_c > 0 else -1
+            for got, ref in ((s, ref_s), (c, ref_c)):
+                scale = abs(ref) if x <= np.pi else 1
+                assert abs(sign * got - ref) <= 4 * 2.0 ** -52 * scale + 1e-300, (x, got, ref)
+
+
+def test_quadrant_angle_matches_atan2():
+    """The polynomial atan2 of the logarithm (first quadrant): within a few ulp relative to the
+    angle near 0 and of pi/2 elsewhere, on both sides of its sector boundaries pi/8, 3 pi/8,
+    and at the axes."""
+    from symse3._series import quadrant_angle
+
+    y, x = ca.SX.sym("y"), ca.SX.sym("x")
+    f = ca.Function("f", [y, x], [quadrant_angle(y, x)])
+    phi = np.concatenate([np.random.default_rng(5).uniform(0, np.pi / 2, 400),
+                          [0.0, 1e-300, 1e-12, np.pi / 8, 3 * np.pi / 8, np.pi / 2],
+                          np.pi / 8 + np.array([-1e-15, 1e-15]),
+                          3 * np.pi / 8 + np.array([-1e-15, 1e-15])])
+    ys, xs = np.sin(phi) * 1.7, np.cos(phi) * 1.7  # any length
+    got = f.map(len(phi))(ys, xs).full().ravel()
+    with mp.workdps(DPS):
+        for yy, xx, g in zip(ys, xs, got, strict=True):
+            ref = mp.atan2(mp.mpf(yy), mp.mpf(xx))
+            assert abs(g - ref) <= 4 * 2.0 ** -52 * min(abs(ref), 1) + 1e-300, (yy, xx, g, ref)
+
+
 def test_log_at_pi_is_principal_with_positive_skew_sign():
     """At an exact half-turn the skew part vanishes; the branch is still |omega| = pi."""
-    for axis in AXES + [np.array([0.6, -0.8, 0.0])]:
+    for axis in AXES + [np.array([0.6, -0.8, 0.0]), np.array([-0.36, 0.48, 0.8])]:
         R = 2 * np.outer(axis, axis) - I3
         w = so3.log(R)
         assert abs(np.linalg.norm(w) - np.pi) < 1e-15
         assert min(np.max(np.abs(w - np.pi * axis)), np.max(np.abs(w + np.pi * axis))) < 1e-15
-        # documented branch choice: the largest-magnitude axis component is positive
-        assert w[np.argmax(np.abs(w))] > 0
+        # documented branch choice: the first axis component is positive (where it is not zero
+        # to rounding; every axis here has a_0 != 0)
+        assert w[0] > 0
         # float pi is just below pi: the skew part then fixes the sign, for both signs
         for sign in (1, -1):
             np.testing.assert_allclose(so3.log(so3.exp(sign * np.pi * axis)), sign * np.pi * axis,

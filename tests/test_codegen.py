@@ -160,6 +160,40 @@ def test_bad_flag_surfaces_the_real_compiler_message(fresh_cache, monkeypatch):
     assert "unrecognized" in str(err.value) or "unknown" in str(err.value)
 
 
+def test_native_build_is_keyed_by_the_cpu_and_can_be_turned_off(fresh_cache, monkeypatch):
+    """-march=native libraries are cached per resolved CPU target, so a cache shared between
+    machines never loads a library built for another CPU; native=False builds a portable one."""
+    f = so3.exp.function()
+    cc = codegen.find_compiler()
+    if not codegen.native_target(cc):
+        pytest.skip(f"{cc} has no -march=native")
+    native = codegen.build([f], "keyed")
+    portable = codegen.build([f], "keyed", native=False)
+    assert codegen.NATIVE in codegen.compile_flags(cc)
+    assert codegen.NATIVE not in codegen.compile_flags(cc, native=False)
+    monkeypatch.setattr(codegen, "native_target", lambda cc: "-march=some-other-cpu")
+    other_cpu = codegen.build([f], "keyed")
+    assert len({native.library, portable.library, other_cpu.library}) == 3
+    x = ca.DM([0.3, -2.0, 1.1])
+    for lib in (native, portable):
+        assert np.max(np.abs(lib[f.name()](x).full() - so3.exp(x.full().ravel()))) < 1e-14
+
+
+def test_compiler_without_march_native_still_builds(fresh_cache, monkeypatch, tmp_path):
+    """A compiler that rejects -march=native (some clang targets) gets the portable flags."""
+    real = codegen.find_compiler()
+    script = tmp_path / "picky-cc"
+    script.write_text("#!/bin/sh\nfor a in \"$@\"; do [ \"$a\" = -march=native ] && "
+                      "{ echo 'picky-cc: unsupported -march=native' >&2; exit 1; }; done\n"
+                      f"exec {real} \"$@\"\n")
+    script.chmod(script.stat().st_mode | stat.S_IEXEC)
+    monkeypatch.setenv("CC", str(script))
+    assert codegen.compile_flags(str(script)) == codegen.CFLAGS
+    lib = codegen.build([so3.exp.function()], "picky")
+    assert np.allclose(lib[so3.exp.function().name()](ca.DM([0.0, 0.0, 1.0])).full(),
+                       so3.exp([0.0, 0.0, 1.0]))
+
+
 def test_build_rejects_bad_arguments():
     with pytest.raises(ValueError, match="casadi.Function"):
         codegen.build([], "empty")
