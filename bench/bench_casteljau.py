@@ -4,7 +4,8 @@ For each structure, one evaluation of pose + body twist of a cubic (Section 3.2)
 
 * generated C: ``Function('pt', [t], [pose, twist]).map(100000)`` compiled by symse3.codegen and
   timed in a C loop (``codegen.time_c``), divided by 100,000;
-* CasADi VM: the same mapped Function called from Python (``curve.pose(ts)``, ``curve.twist(ts)``);
+* CasADi VM: the curve's mapped Function called from Python, ``curve.evaluate(ts)`` (which
+  returns the acceleration too, so it does more than the C row);
 * scipy: the paper's unrolled formula ``g0 e^{tV01} e^{tV02(t)} e^{tV03(t)}`` with
   ``scipy.linalg.expm``/``logm`` per time (3x3 for the rotation and a Bezier curve for the
   position in the double-geodesic case), the twist by a central finite difference (two more
@@ -141,8 +142,8 @@ def main(argv=None):
         pt = ca.Function(f"casteljau_pt_{structure}", [t], [pose, twist])
         c_sec = codegen.time_c(pt.map(BATCH), [ts.reshape(1, -1)], repeats=repeats) / BATCH
 
-        curve.pose(ts), curve.twist(ts)  # build the maps before timing
-        vm_sec = median_time(lambda c=curve: (c.pose(ts), c.twist(ts)), repeats) / BATCH
+        curve.evaluate(ts)  # build the map before timing
+        vm_sec = median_time(lambda c=curve: c.evaluate(ts), repeats) / BATCH
 
         sub = ts[1:-1:(BATCH // n_scipy)]
         timings, errors = {}, {}
@@ -172,7 +173,8 @@ def main(argv=None):
         print(f"{s:<16} {n:>8d} {c * 1e6:>8.3f} {vm * 1e6:>8.2f} {sp * 1e6:>11.0f} "
               f"{sp / c:>8.0f} {pn * 1e6:>9.0f} {pn / c:>6.0f} {vm / c:>6.1f} {eg:>11.1e} "
               f"{ex:>11.1e} {tb:>9.2f}")
-    print("C: generated code timed in C; VM: CasADi's virtual machine from Python (map); "
+    print("C: generated code timed in C; VM: CasADi's virtual machine from Python (map, "
+          "curve.evaluate: pose, twist and acceleration); "
           "scipy: expm/logm per time, pin: Pinocchio exp6/log6 (exp3/log3) from Python, both "
           "with the twist by central differences (h = 1e-5); |dg|, |dX|: largest difference "
           "of the scipy pose and twist from ours; build: the cubic() call.")

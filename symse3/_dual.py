@@ -19,6 +19,8 @@ import threading
 import casadi as ca
 import numpy as np
 
+from symse3._series import MAX_ANGLE
+
 #: Tolerance on ``R^T R = I`` and ``det R = 1`` for numeric rotations.
 ORTHONORMAL_TOL = 1e-9
 
@@ -30,6 +32,9 @@ KINDS = {
     "scalar": ((1, 1), "a finite float"),
     "vec3": ((3, 1), "a 3-vector"),
     "vec6": ((6, 1), "a twist (omega, v) of shape (6,)"),
+    # as vec3 / vec6, for the exponentials and Jacobians: |omega| <= MAX_ANGLE
+    "rotvec": ((3, 1), "a 3-vector"),
+    "twist": ((6, 1), "a twist (omega, v) of shape (6,)"),
     "mat3": ((3, 3), "a 3x3 matrix"),
     "mat6": ((6, 6), "a 6x6 matrix"),
     "rot": ((3, 3), "a 3x3 rotation matrix"),
@@ -93,6 +98,10 @@ def check_numeric(x, kind: str, name: str) -> np.ndarray:
         raise ValueError(f"{name}: expected {what}, got an array of shape {a.shape}")
     if not np.isfinite(a.sum()):  # a sum is finite only if every entry is
         raise ValueError(f"{name}: expected finite numbers, got {a.tolist()}")
+    if kind in ("rotvec", "twist") and np.linalg.norm(a[:3]) > MAX_ANGLE:
+        raise ValueError(f"{name}: rotation angle {np.linalg.norm(a[:3]):.3g} rad is beyond "
+                         f"{MAX_ANGLE:.3g}, where exp and its Jacobians lose the angle modulo "
+                         "2 pi; reduce it first")
     if kind == "rot":
         check_rotation(a, name)
     elif kind == "pose":

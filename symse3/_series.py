@@ -59,6 +59,9 @@ SERIES = {
 # exact for |k| < 2^23 (Cody-Waite reduction; the sum misses 2 pi by 7e-26); pi/2 likewise
 _TWO_PI_HI = 6.283185310661793
 _TWO_PI_LO = -3.4822062782016664e-09
+#: The largest rotation angle the reduction is exact for; beyond it the functions built on
+#: :func:`half_angle_sincos` return NaN (and their numeric front doors raise ValueError).
+MAX_ANGLE = 2.0**23 * _TWO_PI_HI
 _HALF_PI_HI = 1.5707963267948966
 _HALF_PI_LO = 6.123233995736766e-17
 # Taylor coefficients of sin(z)/z in z^2; on |z| <= pi/2 the first omitted term is 1.2e-18
@@ -80,10 +83,11 @@ def half_angle_sincos(th):
     subtraction exact near pi/2): both then come from the sine polynomial. For ``|th| <= pi``
     (no reduction) they are accurate relative to the result also where it is tiny (so that
     sin(th) at float pi is its true small value, not rounding noise); beyond, to a few ulp of 1
-    for ``|th| < 2^23 * 2 pi``.
+    for ``|th| <= MAX_ANGLE`` (5.3e7); beyond, NaN rather than a wrong rotation.
     """
     k = ca.ceil(th * (1 / (2 * math.pi)) - 0.5)  # 0 up to pi inclusive: no reduction there
-    x = 0.5 * ((th - k * _TWO_PI_HI) - k * _TWO_PI_LO)
+    x = ca.if_else(ca.fabs(th) <= MAX_ANGLE, 0.5 * ((th - k * _TWO_PI_HI) - k * _TWO_PI_LO),
+                   math.nan)
     return _sin(x), _sin((_HALF_PI_HI - ca.fabs(x)) + _HALF_PI_LO)
 
 

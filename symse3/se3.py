@@ -70,7 +70,7 @@ def translation(g):
     return g[:3, 3]
 
 
-@dual("vec6")
+@dual("twist")
 def exp(xi):
     """The exponential ``exp(hat(xi)) = [[exp(omega^), J_l(omega) v], [0, 1]]``: the screw motion
     of the twist xi after unit time, i.e. the Ad-invariant geodesic ``g0 exp(t X)`` (eq. 5).
@@ -158,7 +158,7 @@ def _q_matrix(omega, v):
     return 0.5 * V + C * (WV + VW + WVW) + E * (W @ WV + VW @ W - 3 * WVW) + F * (WVW @ W + W @ WVW)
 
 
-@dual("vec6")
+@dual("twist")
 def right_jacobian(xi):
     """The right Jacobian: ``exp(xi + d) = exp(xi) exp(J_r(xi) d) + O(|d|^2)``.
 
@@ -173,7 +173,7 @@ def right_jacobian(xi):
     return ca.vertcat(ca.horzcat(Jr, ca.DM.zeros(3, 3)), ca.horzcat(_q_matrix(-omega, -v), Jr))
 
 
-@dual("vec6")
+@dual("twist")
 def right_jacobian_inv(xi):
     """``J_r(xi)^-1 = [[Ji, 0], [-Ji Q Ji, Ji]]`` with ``Ji = so3.right_jacobian_inv(omega)``.
 

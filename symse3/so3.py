@@ -55,7 +55,7 @@ def vee(W):
     return 0.5 * ca.vertcat(W[2, 1] - W[1, 2], W[0, 2] - W[2, 0], W[1, 0] - W[0, 1])
 
 
-@dual("vec3")
+@dual("rotvec")
 def exp(omega):
     """Rodrigues' formula ``exp(omega^) = I + A omega^ + B omega^2`` (rotation geodesics, eq. 7).
 
@@ -149,7 +149,7 @@ def log(R):
     return k * u
 
 
-@dual("vec3")
+@dual("rotvec")
 def right_jacobian(omega):
     """``J_r(omega) = I - B omega^ + C omega^2``: ``exp(omega + d) = exp(omega) exp(J_r d)``.
 
@@ -164,7 +164,7 @@ def right_jacobian(omega):
     return ca.DM.eye(3) - B * W + C * (W @ W)
 
 
-@dual("vec3")
+@dual("rotvec")
 def right_jacobian_inv(omega):
     """``J_r(omega)^-1 = I + omega^/2 + D omega^2``, D = 1/theta^2 - cot(theta/2)/(2 theta).
 
@@ -180,7 +180,7 @@ def right_jacobian_inv(omega):
     return ca.DM.eye(3) + 0.5 * W + D * (W @ W)
 
 
-@dual("vec3")
+@dual("rotvec")
 def left_jacobian(omega):
     """``J_l(omega) = J_r(-omega) = I + B omega^ + C omega^2``.
 
@@ -194,7 +194,7 @@ def left_jacobian(omega):
     return ca.DM.eye(3) + B * W + C * (W @ W)
 
 
-@dual("vec3")
+@dual("rotvec")
 def left_jacobian_inv(omega):
     """``J_l(omega)^-1 = I - omega^/2 + D omega^2``."""
     W = _skew(omega)

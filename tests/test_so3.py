@@ -10,7 +10,7 @@ from conftest import rotvecs, unit_axes
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from symse3 import so3
+from symse3 import se3, so3
 
 I3 = np.eye(3)
 FEW = settings(max_examples=30)
@@ -172,6 +172,25 @@ def test_vector_layouts_accepted():
 def test_bad_numeric_input_raises_value_error(fun, arg, expected):
     with pytest.raises(ValueError, match=expected):
         fun(arg)
+
+
+@pytest.mark.parametrize("fun, n", [(so3.exp, 3), (so3.right_jacobian, 3),
+                                    (so3.left_jacobian_inv, 3), (se3.exp, 6),
+                                    (se3.right_jacobian_inv, 6)])
+def test_angles_beyond_the_exact_reduction_are_refused_not_wrong(fun, n):
+    """Past MAX_ANGLE (5.3e7 rad) the reduction by 2 pi loses the angle: numbers get a
+    ValueError, symbolic evaluation (and so generated C) NaN, never a wrong rotation. Just
+    below, the result still agrees with numpy's sin/cos."""
+    from symse3._series import MAX_ANGLE
+
+    x = np.zeros(n)
+    x[2] = 2 * MAX_ANGLE
+    with pytest.raises(ValueError, match="beyond 5.27e\\+07.*reduce it first"):
+        fun(x)
+    assert np.isnan(fun.function()(x).full()).any()
+    x[2] = 0.99 * MAX_ANGLE
+    c, s = np.cos(x[2]), np.sin(x[2])
+    np.testing.assert_allclose(so3.exp(x[:3])[:2, :2], [[c, -s], [s, c]], rtol=0, atol=1e-8)
 
 
 @pytest.mark.parametrize("R, why", [
