@@ -3,8 +3,9 @@
 For ``se3.exp`` and ``se3.log`` this measures, in one run on the same random inputs (rotation
 angles uniform in [0, pi), unit-size translations):
 
-* the generated C of ``f.map(N)`` (N = 100,000), timed in a C loop by ``codegen.time_c``: what
-  a user's C control loop pays per evaluation;
+* the generated C of ``f.map(N)`` (N = 100,000), timed in a C loop by ``codegen.time_c`` after
+  its warm-up (the first passes over fresh buffers pay page faults and a slow clock, up to 2x on
+  this VM): what a user's C loop pays per evaluation in steady state;
 * the same compiled map called from Python through casadi (numpy in, DM out);
 * the generated C of ``f.map(1000)`` (inputs and outputs stay in the CPU cache), timed in a C loop:
   the arithmetic alone, without the memory traffic of 100,000 poses (17.6 MB for exp);
