@@ -311,8 +311,7 @@ def _check_times(times) -> np.ndarray:
 
 def _eval_curve(curve, t):
     """Poses, twists, accelerations of a Curve at the (global) times t."""
-    return (np.asarray(curve.pose(t)), np.asarray(curve.twist(t)),
-            np.asarray(curve.acceleration(t)))
+    return tuple(np.asarray(x) for x in curve.evaluate(t))  # one evaluation gives all three
 
 
 def _chord_twists(poses, times):

@@ -480,7 +480,7 @@ def _curve_values(curve: Curve, times: np.ndarray):
     (allowed only when the curve ends at rest)."""
     end = curve.t0 + curve.T
     inside = np.minimum(times, end)
-    poses, twists, accs = curve.pose(inside), curve.twist(inside), curve.acceleration(inside)
+    poses, twists, accs = curve.evaluate(inside)  # one evaluation gives all three
     beyond = times > end + 1e-12
     if np.any(beyond):
         if np.abs(curve.twist(end)).max() > 1e-9:
