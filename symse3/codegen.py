@@ -61,7 +61,13 @@ def find_compiler() -> str:
 @functools.cache
 def native_target(cc: str) -> str:
     """What ``cc -march=native`` resolves to on this machine (the compiler's own expansion of the
-    flag, e.g. ``-march=rocketlake -mavx2 -mfma ...``), or ``""`` if ``cc`` does not accept it."""
+    flag, e.g. ``-march=rocketlake -mavx2 -mfma ...``), or ``""`` if ``cc`` does not accept it
+    or cannot compile (and assemble) a small function with it."""
+    probe = subprocess.run([cc, NATIVE, "-O2", "-c", "-x", "c", "-", "-o", os.devnull],
+                           input="double f(double x, double y) { return x * y + 1.0; }\n",
+                           capture_output=True, text=True)
+    if probe.returncode != 0:
+        return ""
     proc = subprocess.run([cc, NATIVE, "-###", "-E", "-x", "c", os.devnull],
                           capture_output=True, text=True)
     return proc.stderr if proc.returncode == 0 else ""
