@@ -43,73 +43,50 @@ def hat6(x):
     return np.block([[so3.hat(x[:3]), x[3:, None]], [np.zeros((1, 4))]])
 
 
-def _lg(A):
-    return np.real(logm(A))
+def _vee(V):
+    """The twist of a 4x4 se(3) matrix, or the rotation vector of a 3x3 skew matrix."""
+    return np.array([V[2, 1], V[0, 2], V[1, 0], *V[:3, 3:].ravel()])
 
 
-def scipy_pose(structure, g0, X0, gf, Xf, T, t):
-    """The naive evaluation: the paper's unrolled formula with matrix exp/log."""
-    tau = t / T
-    if structure == "screw":
-        V01, V21 = hat6(X0 * T / 3), hat6(Xf * T / 3)
-        g1, g2 = g0 @ expm(V01), gf @ expm(-V21)
-        V11 = _lg(np.linalg.inv(g1) @ g2)
-        V02 = _lg(expm((1 - tau) * V01) @ expm(tau * V11))
-        V12 = _lg(expm((1 - tau) * V11) @ expm(tau * V21))
-        V03 = _lg(expm((1 - tau) * V02) @ expm(tau * V12))
-        return g0 @ expm(tau * V01) @ expm(tau * V02) @ expm(tau * V03)
-    R0, Rf, p0, pf = g0[:3, :3], gf[:3, :3], g0[:3, 3], gf[:3, 3]
-    w0, wf = so3.hat(X0[:3] * T / 3), so3.hat(Xf[:3] * T / 3)
-    R1, R2 = R0 @ expm(w0), Rf @ expm(-wf)
-    w1 = _lg(R1.T @ R2)
-    W2 = _lg(expm((1 - tau) * w0) @ expm(tau * w1))
-    W2b = _lg(expm((1 - tau) * w1) @ expm(tau * wf))
-    W3 = _lg(expm((1 - tau) * W2) @ expm(tau * W2b))
-    ctrl = [p0, p0 + T * R0 @ X0[3:] / 3, pf - T * Rf @ Xf[3:] / 3, pf]
-    b = [(1 - tau) ** 3, 3 * tau * (1 - tau) ** 2, 3 * tau**2 * (1 - tau), tau**3]
-    g = np.eye(4)
-    g[:3, :3] = R0 @ expm(tau * w0) @ expm(tau * W2) @ expm(tau * W3)
-    g[:3, 3] = sum(w * p for w, p in zip(b, ctrl, strict=True))
-    return g
+# exp/log of twists (omega, v) and of rotation vectors, the naive way and Pinocchio's
+SCIPY = (lambda x: expm(hat6(x)), lambda g: _vee(np.real(logm(g))),
+         lambda w: expm(so3.hat(w)), lambda R: _vee(np.real(logm(R))))
+PIN = (lambda x: pin.exp6(se3.to_pin(x)).homogeneous,
+       lambda g: se3.from_pin(pin.log6(pin.SE3(g)).vector), pin.exp3, pin.log3)
 
 
-def _pexp(x):
-    return pin.exp6(se3.to_pin(x)).homogeneous
-
-
-def _plog(g):
-    return se3.from_pin(pin.log6(pin.SE3(g)).vector)
-
-
-def pin_pose(structure, g0, X0, gf, Xf, T, t):
-    """The same formula with Pinocchio's closed-form exp6/log6 (exp3/log3) from Python."""
+def unrolled_pose(maps, structure, g0, X0, gf, Xf, T, t):
+    """The paper's unrolled formula with the given ``(exp6, log6, exp3, log3)``."""
+    exp6, log6, exp3, log3 = maps
     tau = t / T
     if structure == "screw":
         V01, V21 = X0 * T / 3, Xf * T / 3
-        g1, g2 = g0 @ _pexp(V01), gf @ _pexp(-V21)
-        V11 = _plog(np.linalg.inv(g1) @ g2)
-        V02 = _plog(_pexp((1 - tau) * V01) @ _pexp(tau * V11))
-        V12 = _plog(_pexp((1 - tau) * V11) @ _pexp(tau * V21))
-        V03 = _plog(_pexp((1 - tau) * V02) @ _pexp(tau * V12))
-        return g0 @ _pexp(tau * V01) @ _pexp(tau * V02) @ _pexp(tau * V03)
+        g1, g2 = g0 @ exp6(V01), gf @ exp6(-V21)
+        V11 = log6(np.linalg.inv(g1) @ g2)
+        V02 = log6(exp6((1 - tau) * V01) @ exp6(tau * V11))
+        V12 = log6(exp6((1 - tau) * V11) @ exp6(tau * V21))
+        V03 = log6(exp6((1 - tau) * V02) @ exp6(tau * V12))
+        return g0 @ exp6(tau * V01) @ exp6(tau * V02) @ exp6(tau * V03)
     R0, Rf, p0, pf = g0[:3, :3], gf[:3, :3], g0[:3, 3], gf[:3, 3]
     w0, wf = X0[:3] * T / 3, Xf[:3] * T / 3
-    R1, R2 = R0 @ pin.exp3(w0), Rf @ pin.exp3(-wf)
-    w1 = pin.log3(R1.T @ R2)
-    W2 = pin.log3(pin.exp3((1 - tau) * w0) @ pin.exp3(tau * w1))
-    W2b = pin.log3(pin.exp3((1 - tau) * w1) @ pin.exp3(tau * wf))
-    W3 = pin.log3(pin.exp3((1 - tau) * W2) @ pin.exp3(tau * W2b))
+    R1, R2 = R0 @ exp3(w0), Rf @ exp3(-wf)
+    w1 = log3(R1.T @ R2)
+    W2 = log3(exp3((1 - tau) * w0) @ exp3(tau * w1))
+    W2b = log3(exp3((1 - tau) * w1) @ exp3(tau * wf))
+    W3 = log3(exp3((1 - tau) * W2) @ exp3(tau * W2b))
     ctrl = [p0, p0 + T * R0 @ X0[3:] / 3, pf - T * Rf @ Xf[3:] / 3, pf]
     b = [(1 - tau) ** 3, 3 * tau * (1 - tau) ** 2, 3 * tau**2 * (1 - tau), tau**3]
     g = np.eye(4)
-    g[:3, :3] = R0 @ pin.exp3(tau * w0) @ pin.exp3(tau * W2) @ pin.exp3(tau * W3)
+    g[:3, :3] = R0 @ exp3(tau * w0) @ exp3(tau * W2) @ exp3(tau * W3)
     g[:3, 3] = sum(w * p for w, p in zip(b, ctrl, strict=True))
     return g
 
 
-def scipy_pose_twist(structure, args, t, h=1e-5, pose=scipy_pose):
-    g = pose(structure, *args, t)
-    dg = (pose(structure, *args, t + h) - pose(structure, *args, t - h)) / (2 * h)
+def pose_twist(maps, structure, args, t, h=1e-5):
+    """Pose and body twist (by a central difference) of :func:`unrolled_pose`."""
+    g = unrolled_pose(maps, structure, *args, t)
+    dg = (unrolled_pose(maps, structure, *args, t + h)
+          - unrolled_pose(maps, structure, *args, t - h)) / (2 * h)
     X = np.linalg.inv(g) @ dg
     return g, np.array([X[2, 1] - X[1, 2], X[0, 2] - X[2, 0], X[1, 0] - X[0, 1],
                         2 * X[0, 3], 2 * X[1, 3], 2 * X[2, 3]]) / 2
@@ -147,11 +124,11 @@ def main(argv=None):
 
         sub = ts[1:-1:(BATCH // n_scipy)]
         timings, errors = {}, {}
-        for name, pose in (("scipy", scipy_pose), ("pin", pin_pose)):
+        for name, maps in (("scipy", SCIPY), ("pin", PIN)):
             ref, per_call = [], []
             for t in sub:  # timed one call at a time: the median resists scheduler noise
                 t0 = time.perf_counter()
-                ref.append(scipy_pose_twist(structure, bdata, t, pose=pose))
+                ref.append(pose_twist(maps, structure, bdata, t))
                 per_call.append(time.perf_counter() - t0)
             timings[name] = statistics.median(per_call)
             errors[name] = (max(np.abs(g - curve.pose(t)).max()

@@ -40,6 +40,13 @@ angles = st.one_of(
 )
 
 
+def central_differences(fun, x, h: float = 1e-6):
+    """Jacobian of a vector function by central differences (truncation ~h^2, rounding
+    ~1e-16/h)."""
+    cols = [(fun(x + h * e) - fun(x - h * e)) / (2 * h) for e in np.eye(len(x))]
+    return np.array(cols).T
+
+
 def rotvecs(max_angle: float = np.pi):
     """Rotation vectors theta * a with theta in [0, max_angle]."""
     return st.tuples(angles.filter(lambda t: t <= max_angle), unit_axes).map(

@@ -38,17 +38,8 @@ def logm_real(A):
     return np.real(logm(A))
 
 
-def scipy_screw(g0, X0, gf, Xf, T, tau):
-    """The paper's unrolled formula gamma = g0 e^{t V01} e^{t V02(t)} e^{t V03(t)}, with
-    e^{V02} = e^{(1-t) V01} e^{t V11}, e^{V12} = e^{(1-t) V11} e^{t V21},
-    e^{V03} = e^{(1-t) V02} e^{t V12} (matrix exponentials and logarithms)."""
-    V01, V21 = hat6(X0 * T / 3), hat6(Xf * T / 3)
-    g1, g2 = g0 @ expm(V01), gf @ expm(-V21)
-    V11 = logm_real(np.linalg.inv(g1) @ g2)
-    V02 = logm_real(expm((1 - tau) * V01) @ expm(tau * V11))
-    V12 = logm_real(expm((1 - tau) * V11) @ expm(tau * V21))
-    V03 = logm_real(expm((1 - tau) * V02) @ expm(tau * V12))
-    return g0 @ expm(tau * V01) @ expm(tau * V02) @ expm(tau * V03)
+def vee6(V):
+    return np.array([V[2, 1], V[0, 2], V[1, 0], *V[:3, 3]])
 
 
 def pin_exp(xi):
@@ -59,15 +50,27 @@ def pin_log(g):
     return se3.from_pin(pin.log6(pin.SE3(g)).vector)
 
 
-def pin_screw(g0, X0, gf, Xf, T, tau):
-    """The same unrolled formula with Pinocchio's exp6/log6 (twists, not matrices)."""
+def unrolled_screw(exp, log, g0, X0, gf, Xf, T, tau):
+    """The paper's unrolled formula gamma = g0 e^{t V01} e^{t V02(t)} e^{t V03(t)}, with
+    e^{V02} = e^{(1-t) V01} e^{t V11}, e^{V12} = e^{(1-t) V11} e^{t V21},
+    e^{V03} = e^{(1-t) V02} e^{t V12}, with the given exp and log of twists."""
     V01, V21 = X0 * T / 3, Xf * T / 3
-    g1, g2 = g0 @ pin_exp(V01), gf @ pin_exp(-V21)
-    V11 = pin_log(np.linalg.inv(g1) @ g2)
-    V02 = pin_log(pin_exp((1 - tau) * V01) @ pin_exp(tau * V11))
-    V12 = pin_log(pin_exp((1 - tau) * V11) @ pin_exp(tau * V21))
-    V03 = pin_log(pin_exp((1 - tau) * V02) @ pin_exp(tau * V12))
-    return g0 @ pin_exp(tau * V01) @ pin_exp(tau * V02) @ pin_exp(tau * V03)
+    g1, g2 = g0 @ exp(V01), gf @ exp(-V21)
+    V11 = log(np.linalg.inv(g1) @ g2)
+    V02 = log(exp((1 - tau) * V01) @ exp(tau * V11))
+    V12 = log(exp((1 - tau) * V11) @ exp(tau * V21))
+    V03 = log(exp((1 - tau) * V02) @ exp(tau * V12))
+    return g0 @ exp(tau * V01) @ exp(tau * V02) @ exp(tau * V03)
+
+
+def scipy_screw(*args):
+    """The unrolled formula with matrix exponentials and logarithms (scipy)."""
+    return unrolled_screw(lambda x: expm(hat6(x)), lambda g: vee6(logm_real(g)), *args)
+
+
+def pin_screw(*args):
+    """The same with Pinocchio's exp6/log6."""
+    return unrolled_screw(pin_exp, pin_log, *args)
 
 
 def bezier(points, tau):

@@ -7,18 +7,13 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import poses, rotvecs, translations, twists
+from conftest import central_differences, poses, rotvecs, translations, twists
 from hypothesis import given, settings
 
 from symse3 import se3, so3
 
 I6 = np.eye(6)
 FEW = settings(max_examples=30)
-H = 1e-6
-
-
-def _fd(fun, x, h=H):
-    return np.array([(fun(x + h * e) - fun(x - h * e)) / (2 * h) for e in np.eye(len(x))]).T
 
 
 def _bracket(X, Y):
@@ -165,7 +160,7 @@ def test_exp_is_the_matrix_exponential(xi):
 def test_right_jacobian_vs_finite_differences(xi):
     """exp(xi + d) = exp(xi) exp(J_r(xi) d) + O(|d|^2)."""
     g_inv = se3.inv(se3.exp(xi))
-    J = _fd(lambda x: se3.log(g_inv @ se3.exp(x)), xi)
+    J = central_differences(lambda x: se3.log(g_inv @ se3.exp(x)), xi)
     np.testing.assert_allclose(se3.right_jacobian(xi), J, atol=1e-8)
 
 
@@ -174,7 +169,7 @@ def test_right_jacobian_vs_finite_differences(xi):
 def test_right_jacobian_inv_is_derivative_of_log(xi):
     """log(g exp(d)) = log(g) + J_r(log g)^-1 d + O(|d|^2)."""
     g = se3.exp(xi)
-    J = _fd(lambda d: se3.log(g @ se3.exp(d)), np.zeros(6))
+    J = central_differences(lambda d: se3.log(g @ se3.exp(d)), np.zeros(6))
     np.testing.assert_allclose(se3.right_jacobian_inv(se3.log(g)), J, atol=1e-8)
 
 

@@ -6,7 +6,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import rotvecs, unit_axes
+from conftest import central_differences, rotvecs, unit_axes
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -14,13 +14,6 @@ from symse3 import se3, so3
 
 I3 = np.eye(3)
 FEW = settings(max_examples=30)
-H = 1e-6  # central differences: truncation ~H^2, rounding ~1e-16/H
-
-
-def _fd(fun, x, h=H):
-    """Central-difference Jacobian of a vector function."""
-    cols = [(fun(x + h * e) - fun(x - h * e)) / (2 * h) for e in np.eye(len(x))]
-    return np.array(cols).T
 
 
 def _is_rotation(R, tol=1e-14):
@@ -85,8 +78,9 @@ def test_conjugation(w, u):
 @given(w=rotvecs())
 def test_right_and_left_jacobians_vs_finite_differences(w):
     R = so3.exp(w)
-    Jr = _fd(lambda x: so3.log(R.T @ so3.exp(x)), w)  # exp(w + d) = exp(w) exp(J_r d)
-    Jl = _fd(lambda x: so3.log(so3.exp(x) @ R.T), w)  # exp(w + d) = exp(J_l d) exp(w)
+    # exp(w + d) = exp(w) exp(J_r d) = exp(J_l d) exp(w)
+    Jr = central_differences(lambda x: so3.log(R.T @ so3.exp(x)), w)
+    Jl = central_differences(lambda x: so3.log(so3.exp(x) @ R.T), w)
     np.testing.assert_allclose(so3.right_jacobian(w), Jr, atol=1e-8)
     np.testing.assert_allclose(so3.left_jacobian(w), Jl, atol=1e-8)
 
@@ -95,9 +89,9 @@ def test_right_and_left_jacobians_vs_finite_differences(w):
 @given(w=rotvecs(max_angle=np.pi - 1e-2))
 def test_right_jacobian_inv_is_derivative_of_log(w):
     R = so3.exp(w)
-    J = _fd(lambda d: so3.log(R @ so3.exp(d)), np.zeros(3))
+    J = central_differences(lambda d: so3.log(R @ so3.exp(d)), np.zeros(3))
     np.testing.assert_allclose(so3.right_jacobian_inv(w), J, atol=1e-8)
-    Jl = _fd(lambda d: so3.log(so3.exp(d) @ R), np.zeros(3))
+    Jl = central_differences(lambda d: so3.log(so3.exp(d) @ R), np.zeros(3))
     np.testing.assert_allclose(so3.left_jacobian_inv(w), Jl, atol=1e-8)
 
 
