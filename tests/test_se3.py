@@ -191,25 +191,34 @@ def test_right_jacobian_is_the_ad_series_and_inverts(xi):
 # ---------------------------------------------------------------- Pinocchio (v, omega) order
 
 
+def _jr_series(xi) -> np.ndarray:
+    """J_r(xi) = sum_k (-ad xi)^k / (k+1)!, summed in floats (40 terms: enough for |ad| < 10)."""
+    series, term = np.zeros((6, 6)), np.eye(6)
+    for k in range(40):
+        series += term / np.prod(np.arange(1, k + 2, dtype=float))
+        term = term @ (-se3.ad(xi))
+    return series
+
+
 @FEW
 @given(xi=twists())
 def test_exp_and_jexp_against_pinocchio(xi):
     nu = se3.to_pin(xi)
     np.testing.assert_allclose(se3.exp(xi), pin.exp6(nu).homogeneous, atol=1e-13)
-    # Pinocchio's Jexp6 is itself off by up to ~1e-9 at small angles (e.g. 1.08e-9 at
-    # omega = (0, 0, 2^-8), v = (0, 0, 1), where ours equals the 50-digit series exactly; our
-    # accuracy is asserted against mpmath in test_accuracy.py), hence the looser tolerance.
-    np.testing.assert_allclose(se3.operator_to_pin(se3.right_jacobian(xi)), pin.Jexp6(nu),
-                               atol=1e-8)
+    # Pinocchio's Jexp6 is itself inexact at small angles: 2.8e-5 off at omega = (0, 0, 1.5e-4),
+    # v = (0, 0, 1) (cancellation just above its series switch), 1.1e-9 at |omega| = 2^-8.
+    # So ours is held to the series, and to Pinocchio within Pinocchio's own error.
+    ours, series = se3.right_jacobian(xi), _jr_series(xi)
+    np.testing.assert_allclose(ours, series, atol=1e-13)
+    pin_error = np.abs(pin.Jexp6(nu) - se3.operator_to_pin(series)).max()
+    np.testing.assert_allclose(se3.operator_to_pin(ours), pin.Jexp6(nu), atol=1e-8 + pin_error)
 
 
-def test_jexp_where_pinocchio_is_inexact_matches_the_series():
-    xi = np.array([0.0, 0.0, 2.0 ** -8, 0.0, 0.0, 1.0])
-    series, term = np.zeros((6, 6)), np.eye(6)
-    for k in range(30):  # sum_k (-ad)^k / (k+1)!, converges fast at this size
-        series += term / np.prod(np.arange(1, k + 2, dtype=float))
-        term = term @ (-se3.ad(xi))
-    np.testing.assert_allclose(se3.right_jacobian(xi), series, atol=1e-15)
+@pytest.mark.parametrize("theta", [2.0 ** -8, 1.5e-4])
+def test_jexp_where_pinocchio_is_inexact_matches_the_series(theta):
+    xi = np.array([0.0, 0.0, theta, 0.0, 0.0, 1.0])
+    np.testing.assert_allclose(se3.right_jacobian(xi), _jr_series(xi), atol=1e-15)
+    assert np.abs(pin.Jexp6(se3.to_pin(xi)) - se3.operator_to_pin(_jr_series(xi))).max() > 1e-9
 
 
 @FEW
