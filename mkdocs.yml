@@ -69,6 +69,7 @@ nav:
       - Closed-loop simulator (Section 6.3): simulator.md
       - Figures 9-10 and the control study: study-control.md
       - Workspace vs joint control (Figures 9–10, study): study-control.md
+      - Concurrency and caching: concurrency.md
   - Benchmarks: benchmarks.md
   - API reference:
       - symse3.so3: api/so3.md

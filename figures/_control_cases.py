@@ -149,13 +149,15 @@ DISTURBANCES = {
 
 def run(reference_key: str, controller: str = WORKSPACE, *, initial_error=INITIAL_ERROR,
         gains: sim.Gains | None = None, disturbances: sim.Disturbances | None = None,
-        weighting: str = "inertia_diagonal", quick: bool = False) -> sim.SimResult:
+        weighting: str = "inertia_diagonal", quick: bool = False,
+        compiled: bool | None = None) -> sim.SimResult:
     """One closed-loop run of the scenario: from ``Q_START + initial_error`` along the reference
     (the joint controller's IK reference starts at Q_START), full horizon and generated C, or
-    (quick) the first QUICK_DURATION seconds in CasADi's virtual machine."""
+    (quick) the first QUICK_DURATION seconds in CasADi's virtual machine; ``compiled`` chooses
+    generated C or the virtual machine explicitly."""
     curve = reference(reference_key)
     return sim.simulate(
         robot(), curve, controller, q0=Q_START + np.asarray(initial_error), dt=DT,
         duration=QUICK_DURATION if quick else curve.T, gains=gains or sim.Gains(**TUNED),
         disturbances=disturbances, weighting=weighting, q_reference0=Q_START,
-        compiled=not quick)
+        compiled=not quick if compiled is None else compiled)

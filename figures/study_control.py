@@ -13,6 +13,7 @@ torque, arm), and wall times (the generated C of the run, and the whole ``simula
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import csv
 import functools
 import json
@@ -84,17 +85,45 @@ def _row(ref, start, dist, controller, res, seconds) -> dict:
     }
 
 
-def runs(quick: bool = False) -> list[dict]:
-    """Every combination of reference, start, disturbance and controller (one row each)."""
+def combinations(quick: bool = False) -> list[tuple[str, str, str, str]]:
+    """(reference, start, disturbance, controller) of every run of the study (quick: the Fig. 2
+    reference only)."""
     refs = ["fig2"] if quick else list(cases.REFERENCES)
-    combos = [(r, s, d, c) for r in refs for s in STARTS for d in cases.DISTURBANCES
-              for c in sim.CONTROLLERS]
-    rows = []
-    for ref, start, dist, controller in tqdm(combos, desc=STEM, unit="run", leave=False):
-        t0 = time.perf_counter()
-        res = cases.run(ref, controller, initial_error=STARTS[start],
-                        disturbances=cases.DISTURBANCES[dist], quick=quick)
-        rows.append(_row(ref, start, dist, controller, res, time.perf_counter() - t0))
+    return [(r, s, d, c) for r in refs for s in STARTS for d in cases.DISTURBANCES
+            for c in sim.CONTROLLERS]
+
+
+def run_one(combo: tuple[str, str, str, str], quick: bool = False,
+            compiled: bool | None = None) -> dict:
+    """The row of one run (a plain function of picklable data, for any executor)."""
+    ref, start, dist, controller = combo
+    t0 = time.perf_counter()
+    res = cases.run(ref, controller, initial_error=STARTS[start],
+                    disturbances=cases.DISTURBANCES[dist], quick=quick, compiled=compiled)
+    return _row(ref, start, dist, controller, res, time.perf_counter() - t0)
+
+
+def runs(quick: bool = False, executor=None, compiled: bool | None = None,
+         combos=None) -> list[dict]:
+    """Every combination of reference, start, disturbance and controller (one row each, in the
+    order of :func:`combinations`), or the given ``combos``. ``executor``: any
+    ``concurrent.futures.Executor`` (threads, processes, or a Dask cluster's
+    ``client.get_executor()``) to run them on; the rows do not depend on it, but for the wall
+    times. ``compiled``: generated C or CasADi's virtual machine (default: C, the virtual machine
+    in quick mode)."""
+    combos = combinations(quick) if combos is None else list(combos)
+    bar = tqdm(total=len(combos), desc=STEM, unit="run", leave=False)
+    if executor is None:
+        rows = []
+        for combo in combos:
+            rows.append(run_one(combo, quick, compiled))
+            bar.update()
+    else:
+        futures = [executor.submit(run_one, combo, quick, compiled) for combo in combos]
+        for _ in cf.as_completed(futures):
+            bar.update()
+        rows = [f.result() for f in futures]
+    bar.close()
     return rows
 
 

@@ -34,6 +34,7 @@ import numpy as np
 from symse3 import casteljau, se3
 from symse3 import metric as _metric
 from symse3._dual import check_numeric
+from symse3._threads import PerThread
 
 __all__ = ["SplineResult", "SolveError", "solve_spline", "solve_spline_through",
            "theorem1_residual", "magnus6", "ORDER"]
@@ -203,11 +204,23 @@ def _assemble(blocks: ca.MX, local: ca.Sparsity, rows: np.ndarray, cols: np.ndar
 
 @dataclass
 class _Problem:
-    solver: ca.Function
+    nlp: dict
+    options: dict
     unpack: ca.Function
     n_seg: int
     N: int
-    build_time: float
+    build_time: float = 0.0
+
+    def __post_init__(self):
+        # an IPOPT instance is not reentrant (a shared one crashes under threads), and its
+        # stats() are those of its last call: one instance per thread
+        self._solvers = PerThread(lambda: ca.nlpsol("acceleration_spline", "ipopt", self.nlp,
+                                                    self.options))
+
+    @property
+    def solver(self) -> ca.Function:
+        """This thread's IPOPT instance of the NLP."""
+        return self._solvers.get()
 
 
 @functools.cache
@@ -274,10 +287,12 @@ def _problem(n_seg: int, N: int, M_bytes: bytes, options: tuple = ()) -> _Proble
     opts["jac_g"] = ca.Function("jac_g", [w, p], [g, jac_g], ["x", "p"], ["g", "jac"])
     opts["hess_lag"] = ca.Function("hess_lag", [w, p, lam_f, lam_g], [hess_l],
                                    ["x", "p", "lam_f", "lam_g"], ["hess"])
-    solver = ca.nlpsol("acceleration_spline", "ipopt", {"x": w, "p": p, "f": f, "g": g}, opts)
     unpack = ca.Function("unpack", [w, p], [xi_all, X_all, A_start, A_end],
                          ["w", "p"], ["xi", "X", "A_start", "A_end"])
-    return _Problem(solver, unpack, n_seg, N, time.perf_counter() - t0)
+    problem = _Problem({"x": w, "p": p, "f": f, "g": g}, opts, unpack, n_seg, N)
+    problem.solver  # noqa: B018 (IPOPT's set-up is part of the build time)
+    problem.build_time = time.perf_counter() - t0
+    return problem
 
 
 # ----------------------------------------------------------------------------- inputs

@@ -14,12 +14,12 @@ from __future__ import annotations
 
 import functools
 import inspect
-import threading
 
 import casadi as ca
 import numpy as np
 
 from symse3._series import MAX_ANGLE
+from symse3._threads import PerThread
 
 #: Tolerance on ``R^T R = I`` and ``det R = 1`` for numeric rotations.
 ORTHONORMAL_TOL = 1e-9
@@ -165,20 +165,17 @@ class NumericEvaluator:
         self.out_shapes = [function.size_out(i) for i in range(function.n_out())]
         self.dense = all(function.sparsity_in(i).is_dense() for i in range(function.n_in())) \
             and all(function.sparsity_out(i).is_dense() for i in range(function.n_out()))
-        self._local = threading.local()
+        self._state = PerThread(self._buffer)
 
-    def _state(self):
-        state = getattr(self._local, "state", None)
-        if state is None:
-            buf, trigger = self.function.buffer()
-            ins = [np.zeros(r * c) for r, c in self.in_shapes]
-            outs = [np.zeros(r * c) for r, c in self.out_shapes]
-            for i, a in enumerate(ins):
-                buf.set_arg(i, memoryview(a))
-            for i, a in enumerate(outs):
-                buf.set_res(i, memoryview(a))
-            state = self._local.state = (buf, trigger, ins, outs)
-        return state
+    def _buffer(self):
+        buf, trigger = self.function.buffer()
+        ins = [np.zeros(r * c) for r, c in self.in_shapes]
+        outs = [np.zeros(r * c) for r, c in self.out_shapes]
+        for i, a in enumerate(ins):
+            buf.set_arg(i, memoryview(a))
+        for i, a in enumerate(outs):
+            buf.set_res(i, memoryview(a))
+        return buf, trigger, ins, outs
 
     def __call__(self, *args: np.ndarray) -> list[np.ndarray]:
         """Evaluate with float64 arrays of the input shapes; returns 2-D arrays."""
@@ -186,7 +183,7 @@ class NumericEvaluator:
             res = self.function(*args)
             res = list(res) if isinstance(res, (tuple, list)) else [res]
             return [np.array(r, dtype=float) for r in res]
-        _, trigger, ins, outs = self._state()
+        _, trigger, ins, outs = self._state.get()
         for a, x in zip(ins, args, strict=True):
             a[:] = np.ravel(x, order="F")
         trigger()

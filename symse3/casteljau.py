@@ -55,8 +55,6 @@ STRUCTURES = ("screw", "double_geodesic")
 
 # Legs of the control polygon must rotate by less than this (principal logarithm).
 _MAX_ANGLE = math.pi - 1e-6
-# After this many numeric points in all, a curve builds its own (folded) Function.
-_FOLD_ABOVE = 5000
 # Relative tolerance on the time domain for numeric evaluation.
 _DOMAIN_TOL = 1e-12
 
@@ -268,9 +266,9 @@ class Curve:
     symbols of symbolic boundary data (empty for numeric data).
 
     For numeric data the curve keeps its segments (start times, durations, control vectors) and
-    evaluates the cached per-structure segment Function on them (no symbolic work per curve);
-    once it has been evaluated at ``_FOLD_ABOVE`` points in all, ``function`` is built with the
-    data folded in as constants (about 50 ms once, then about 20 times faster per point).
+    evaluates the cached per-structure segment Function on them (no symbolic work per curve).
+    The result at a time depends on nothing else: not on the other times of the call, not on
+    earlier calls, not on the thread.
     """
 
     def __init__(self, structure: str, t0: float, T: float, build, params=(), segments=None):
@@ -281,8 +279,6 @@ class Curve:
         self.params = list(params)
         self._segments = segments  # (starts (m,), durations (m,), ctrl (nctrl, m)) or None
         self._function = None
-        self._maps: dict = {}
-        self._evaluated = 0  # numeric points evaluated so far
 
     @property
     def function(self) -> ca.Function:
@@ -315,18 +311,11 @@ class Curve:
             return np.zeros((0, 4, 4)), np.zeros((0, 6)), np.zeros((0, 6))
         tt = np.atleast_1d(ts)
         n = tt.size
-        self._evaluated += n
-        if self._evaluated >= _FOLD_ABOVE:
-            # evaluated often: the curve's own Function, with its data folded in as constants
-            if n not in self._maps:
-                self._maps[n] = self.function.map(n) if n > 1 else self.function
-            res = self._maps[n](tt.reshape(1, -1))
-        else:
-            starts, durations, ctrl = self._segments
-            k = np.clip(np.searchsorted(starts, tt, side="right") - 1, 0, starts.size - 1)
-            res = _evaluator_map(self.structure, n)(
-                tt.reshape(1, -1), starts[k].reshape(1, -1), durations[k].reshape(1, -1),
-                ctrl[:, k])
+        starts, durations, ctrl = self._segments
+        k = np.clip(np.searchsorted(starts, tt, side="right") - 1, 0, starts.size - 1)
+        res = _evaluator_map(self.structure, n)(
+            tt.reshape(1, -1), starts[k].reshape(1, -1), durations[k].reshape(1, -1),
+            ctrl[:, k])
         pose, twist, acc = (np.array(r) for r in res)
         if not (np.all(np.isfinite(pose)) and np.all(np.isfinite(twist))
                 and np.all(np.isfinite(acc))):

@@ -297,16 +297,19 @@ class Metric:
 
     def _integrator(self, n: int) -> ca.Function:
         """n RKMK4 steps as one mapaccum Function (g0, X0, H[1 x n]) -> (g_k, X_k), k = 1..n."""
-        if n not in self._integrators:
-            if "step" not in self._integrators:
+        # local names, not a second lookup: another thread may prune the cache in between
+        integrator = self._integrators.get(n)
+        if integrator is None:
+            step = self._integrators.get("step")
+            if step is None:
                 ep = self._fns["euler_poincare"].builder    # the expression of Prop. 2
-                self._integrators["step"] = self._rkmk4_step_builder(
+                step = self._integrators["step"] = self._rkmk4_step_builder(
                     lambda Y: ep(Y, ca.DM.zeros(6)))
             if len(self._integrators) > 32:    # bound the cache (keep the step)
                 self._integrators = {k: v for k, v in self._integrators.items()
                                      if isinstance(k, str)}
-            self._integrators[n] = self._integrators["step"].mapaccum(f"metric_rkmk4_{n}", n, 2)
-        return self._integrators[n]
+            integrator = self._integrators[n] = step.mapaccum(f"metric_rkmk4_{n}", n, 2)
+        return integrator
 
     def _integrate(self, g0, X0, tv, steps, tol):
         """RKMK4 solution at the times tv (any signs, any order): backward times use the
@@ -371,12 +374,13 @@ class Metric:
 
     def _ep_jacobian(self) -> ca.Function:
         """d(EP)/dX, from the same Function as :meth:`euler_poincare` (built once)."""
-        if "ep_jacobian" not in self._integrators:
+        jac = self._integrators.get("ep_jacobian")
+        if jac is None:
             ep = self.function("euler_poincare")
             X = ca.SX.sym("X", 6)
             J = ca.jacobian(ep(X, ca.DM.zeros(6)), X)
-            self._integrators["ep_jacobian"] = ca.Function("metric_ep_jacobian", [X], [J])
-        return self._integrators["ep_jacobian"]
+            jac = self._integrators["ep_jacobian"] = ca.Function("metric_ep_jacobian", [X], [J])
+        return jac
 
 
 def _check_steps(steps) -> int:

@@ -42,7 +42,6 @@ Disturbances (:class:`Disturbances`), the two the paper motivates (Section 6):
 
 from __future__ import annotations
 
-import ctypes
 import functools
 import time
 from dataclasses import dataclass, field
@@ -53,6 +52,7 @@ import numpy as np
 from symse3 import casteljau, codegen, control, ik, se3, so3
 from symse3._dual import check_real
 from symse3.casteljau import Curve, SampledCurve
+from symse3.codegen import CFunction
 
 __all__ = ["CONTROLLERS", "HOLDS", "REFERENCE_MODES", "PAPER_Q0", "PAPER_INITIAL_ERROR", "Gains",
            "Disturbances", "SimResult", "CFunction", "paper_reference", "parameter_layout",
@@ -412,60 +412,10 @@ def run_function(robot, controller: str, weighting: str, hold: str, steps: int) 
                        ["x0", "refs", "p"], ["x", "y", "e"])
 
 
-class CFunction:
-    """A generated, compiled casadi.Function called through ctypes with numpy buffers.
-
-    ``casadi.external`` converts every input and output to ``casadi.DM`` (for the tables of a
-    long run this costs more than the simulation itself); here the dense column-major numpy
-    arrays are handed to the generated C directly. Inputs and outputs must be dense. One
-    instance owns one set of work arrays: do not call it from several threads at once (use
-    processes, or one instance per thread).
-    """
-
-    def __init__(self, library, function: ca.Function):
-        self.function = function
-        self._dll = ctypes.CDLL(str(library))
-        name = function.name()
-        int_size = getattr(self._dll, f"{name}_casadi_int_size", None)
-        if int_size is not None and int_size() != ctypes.sizeof(ctypes.c_longlong):
-            raise RuntimeError(f"{name}: unexpected casadi_int size {int_size()}")
-        sizes = [ctypes.c_longlong() for _ in range(4)]
-        getattr(self._dll, f"{name}_work")(*[ctypes.byref(v) for v in sizes])
-        n_arg, n_res, n_iw, n_w = (v.value for v in sizes)
-        for sp in [function.sparsity_in(i) for i in range(function.n_in())] + \
-                [function.sparsity_out(i) for i in range(function.n_out())]:
-            if not sp.is_dense():
-                raise ValueError(f"{name}: CFunction needs dense inputs and outputs")
-        self._entry = getattr(self._dll, name)
-        self._entry.restype = ctypes.c_int
-        self._arg = (ctypes.c_void_p * max(n_arg, 1))()
-        self._res = (ctypes.c_void_p * max(n_res, 1))()
-        self._iw = np.zeros(max(n_iw, 1), dtype=np.int64)
-        self._w = np.zeros(max(n_w, 1))
-
-    def __call__(self, *args) -> list[np.ndarray]:
-        f = self.function
-        ins = []
-        for i, a in enumerate(args):
-            shape = f.size_in(i)
-            arr = np.asfortranarray(np.asarray(a, dtype=np.float64).reshape(shape, order="F"))
-            ins.append(arr)
-            self._arg[i] = arr.ctypes.data
-        outs = [np.zeros(f.size_out(i), order="F") for i in range(f.n_out())]
-        for i, o in enumerate(outs):
-            self._res[i] = o.ctypes.data
-        status = self._entry(self._arg, self._res, self._iw.ctypes.data_as(ctypes.c_void_p),
-                             self._w.ctypes.data_as(ctypes.c_void_p), 0)
-        if status != 0:
-            raise RuntimeError(f"{f.name()}: the generated code returned {status}")
-        del ins
-        return outs
-
-
 @functools.cache
 def compiled_run(robot, controller: str, weighting: str, hold: str, steps: int) -> CFunction:
     """The generated C of :func:`run_function` (symse3.codegen; cached on disk by content),
-    called through ctypes (:class:`CFunction`)."""
+    called through ctypes (:class:`symse3.codegen.CFunction`; safe from several threads)."""
     f = run_function(robot, controller, weighting, hold, steps)
     lib = codegen.build([f], f.name())
     return CFunction(lib.library, f)
@@ -640,7 +590,8 @@ def simulate(robot=None, reference=None, controller: str = "workspace-dynamic", 
     reference_mode : "exact" or "sampled" (:func:`reference_table`); "continuous" needs "exact".
     q_reference0 : the configuration at the reference's start (the IK's start for the joint
         controller, the default posture); default PAPER_Q0 for the default reference, else q0.
-    ik_options : options of symse3.ik.track for the joint controller's reference.
+    ik_options : options of symse3.ik.track for the joint controller's reference (its
+        ``compiled`` defaults to this call's).
     compiled : run the generated C (default) or CasADi's virtual machine.
 
     Returns a :class:`SimResult`. Raises ValueError for bad input or a non-finite simulation.
@@ -695,7 +646,8 @@ def simulate(robot=None, reference=None, controller: str = "workspace-dynamic", 
         if hold == "continuous":
             raise ValueError("hold='continuous' is for the workspace controllers (the joint "
                              "reference is a sampled IK solution)")
-        joint, ik_result = _joint_reference(robot, reference, q_ref0, times, dt, ik_options)
+        joint, ik_result = _joint_reference(robot, reference, q_ref0, times, dt,
+                                            {"compiled": compiled, **(ik_options or {})})
     refs = reference_table(robot, reference, table_times, reference_mode, joint)
 
     Winit = np.diag(robot.mass_matrix(q0))
