@@ -79,9 +79,11 @@ def _angle(s, c):
     by :func:`symse3._series.quadrant_angle`, polynomials without calls or jumps (glibc's
     ``atan2`` alone costs 20 ns).
     """
-    # c may pass -1 by rounding (or by the 1e-9 tolerance of a rotation): clamp 1 + c at 0
-    one_plus_c = 1 + c
-    return 2 * quadrant_angle(1 - c + s, 0.5 * (one_plus_c + ca.fabs(one_plus_c)) + s)
+    # No clamp of 1 + c at 0 (it may pass 0 by rounding near pi): a clamp would cut the
+    # derivative of 1 + c, whose second derivative along SO(3) is 1 at pi. quadrant_angle is
+    # right for the slightly negative second argument this can give (theta then exceeds pi by
+    # the rounding of R).
+    return 2 * quadrant_angle(1 - c + s, 1 + c + s)
 
 
 def _log_parts(R):
@@ -103,8 +105,6 @@ def _log_parts(R):
     c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1)
     s2 = ca.dot(w, w)
     small = c > _LOG_SMALL_COS
-    s = ca.sqrt(blend(small, 1, s2))
-    theta = _angle(s, c)
 
     # The symmetric part (R + R^T)/2 - c I = (1 - c) a a^T has columns (1 - c) a_k a. Summed
     # with signs that align each with the sum so far they give (1 - c)(|a_0| + |a_1| + |a_2|) a
@@ -119,7 +119,12 @@ def _log_parts(R):
     # turned along w, and added to it: u = (sin(theta) + (1 - c) sum |a_k|) a
     u = w + (1 - small) * _sign(ca.dot(axis, w)) * axis
     n2 = blend(small, 1, ca.dot(u, u))  # |u|^2 >= (1 - c)^2 > 0 outside the series branch
-    k = blend(small, horner(_ASIN_OVER_S, s2), theta * (ca.sqrt(n2) / n2))
+    inv_norm = ca.sqrt(n2) / n2  # 1 / |u|
+    # sin(theta) as the component of w = sin(theta) a along the unit axis u/|u|, not |w|: the
+    # same value, but near pi, where w is rounding noise, only this has exact derivatives
+    s = blend(small, 1, ca.dot(w, u) * inv_norm)
+    theta = _angle(s, c)
+    k = blend(small, horner(_ASIN_OVER_S, s2), theta * inv_norm)
     return k, u, theta, s, c, n2, small
 
 
@@ -205,9 +210,13 @@ def left_jacobian_inv(omega):
 
 @dual("rot")
 def angle(R):
-    """The rotation angle theta in [0, pi] of R (accurate also near 0 and pi)."""
-    w = vee(R)
-    return _angle(ca.sqrt(ca.dot(w, w)), 0.5 * (ca.trace(R) - 1))
+    """The rotation angle theta in [0, pi] of R (accurate also near 0 and pi; derivatives exact
+    up to pi, see :func:`log`)."""
+    _, u, theta, _, _, _, small = _log_parts(R)
+    # near the identity asin |w| by the logarithm's series (u = w there); elsewhere the series
+    # is fed a safe sin^2 so that neither branch of the blend has an infinite derivative
+    s2 = blend(small, ca.dot(u, u), 0.01)
+    return blend(small, horner(_ASIN_OVER_S, s2) * ca.sqrt(s2), theta)
 
 
 def project(R) -> np.ndarray:
