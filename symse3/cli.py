@@ -6,7 +6,8 @@ Examples::
     symse3 reproduce --out /tmp/r --only fig02 fig05
     symse3 bench                          # the benchmark tables (from a clone of the repository)
     symse3 codegen --out build/c          # C for the shipped mobile manipulator
-    symse3 codegen --urdf my_arm.urdf --tip tool0 --out build/c   # ... for your own serial robot
+    symse3 codegen --urdf my_arm.urdf --tip tool0 --out build/c   # ... for your own robot
+    symse3 codegen --urdf panda.urdf --tip panda_hand --base planar --out build/c  # on a base
 
 Errors a user can fix (no C compiler, a bad URDF, an unknown frame or step, an output folder that
 cannot be written) end with one line ``symse3: error: ...`` and exit code 2. Set
@@ -117,14 +118,42 @@ def _bench(args) -> int:
     return 0
 
 
+def _numbers(text: str, option: str, count: int | None = None) -> list[float]:
+    """``a,b,c`` as floats; UserError naming the option otherwise."""
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if not values or (count is not None and len(values) != count):
+        size = f"{count} " if count else ""
+        raise UserError(f"{option}: expected {size}comma-separated numbers, got {text!r}")
+    return values
+
+
+def _locks(items) -> dict[str, float] | None:
+    if not items:
+        return None
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise UserError(f"--lock: expected JOINT=VALUE, got {item!r}")
+        out[name] = _numbers(value, f"--lock {name}", 1)[0]
+    return out
+
+
 def _codegen(args) -> int:
     from symse3 import codegen_robot
 
     if args.urdf is not None and args.tip is None:
         raise UserError("--tip FRAME is required with --urdf (the end-effector frame's name)")
+    options = {"locked": _locks(args.lock), "base": args.base,
+               "armature": None if args.armature is None else _numbers(args.armature,
+                                                                        "--armature"),
+               "gravity": None if args.gravity is None else _numbers(args.gravity, "--gravity", 3)}
     out = Path(args.out)
     _writable_folder(out)
-    paths = codegen_robot.generate(urdf=args.urdf, tip=args.tip, out=out)
+    paths = codegen_robot.generate(urdf=args.urdf, tip=args.tip, out=out, **options)
     for p in paths:
         print(p)
     return 0
@@ -136,7 +165,7 @@ examples:
   symse3 reproduce --out /tmp/r --only fig02 fig05
   symse3 bench                             # the benchmark tables (from a clone of the repository)
   symse3 codegen --out build/c             # C for the shipped mobile manipulator
-  symse3 codegen --urdf my_arm.urdf --tip tool0 --out build/c   # ... for your own serial robot
+  symse3 codegen --urdf my_arm.urdf --tip tool0 --out build/c   # ... for your own robot
   symse3 COMMAND --help                    # what each command does, with more examples
 
 Errors you can fix (no C compiler, a bad URDF, an unknown frame or step, an output folder that
@@ -174,17 +203,22 @@ examples:
 benchmarks: {benches}"""
 
 _CODEGEN_HELP = """\
-Generate C for a serial robot: the workspace controller (Prop. 3 pulled back to the joints, both
+Generate C for a robot: the workspace controller (Prop. 3 pulled back to the joints, both
 pull-backs), the joint-space controller (eq. 22), forward and inverse dynamics, kinematics, and
 one closed-loop simulator step per controller. Writes <robot>_symse3.c and <robot>_symse3.h
 (plain C99, no dependency but libm) into the output folder. Without --urdf: the shipped Puma 560
-on a Nomad XR4000 base. docs/tutorials/c-loop.md shows how to call the functions from C."""
+on a Nomad XR4000 base. With --urdf: the chain from the URDF's root to --tip; every other joint
+is locked (at 0 clamped into its limits, or at the value of --lock), --lock also holds joints of
+the chain; --base planar puts a holonomic base (base_x, base_y, base_yaw) under the root.
+docs/robot.md says what a tree becomes; docs/tutorials/c-loop.md shows how to call the C."""
 
 _CODEGEN_EXAMPLES = """\
 examples:
   symse3 codegen                                         # shipped robot, into ./generated/
   symse3 codegen --out build/c
   symse3 codegen --urdf my_arm.urdf --tip tool0 --out build/c
+  symse3 codegen --urdf panda.urdf --tip panda_hand --lock panda_finger_joint1=0.02 \\
+      --base planar --armature 0,0,0,0.1,0.1,0.1,0.1,0.05,0.05,0.05 --gravity 0,0,-9.81
   cc -O2 -c build/c/my_arm_symse3.c -o build/c/my_arm_symse3.o   # then link it with your loop"""
 
 
@@ -237,10 +271,21 @@ def parser() -> argparse.ArgumentParser:
     c = sub.add_parser("codegen", help="generate the controllers, dynamics and simulator in C",
                        description=_CODEGEN_HELP, formatter_class=raw, epilog=_CODEGEN_EXAMPLES)
     c.add_argument("--urdf", metavar="PATH",
-                   help="URDF of a serial robot, at least 6 joints (default: the shipped robot)")
+                   help="URDF of the robot, at least 6 free joints from its root to the tip "
+                   "(default: the shipped robot)")
     c.add_argument("--tip", metavar="FRAME",
                    help="end-effector frame (a link or frame name of the URDF; required with "
                    "--urdf)")
+    c.add_argument("--lock", nargs="+", action="extend", metavar="JOINT=VALUE",
+                   help="hold these joints at these values (m or rad); the joints off the "
+                   "chain to the tip are locked anyway, at 0 clamped into their limits")
+    c.add_argument("--base", choices=["planar"],
+                   help="put a holonomic planar base (base_x, base_y, base_yaw) under the root")
+    c.add_argument("--armature", metavar="A1,A2,...",
+                   help="reflected motor inertia of each free joint, in order (default: 0; the "
+                   "shipped robot: its motors')")
+    c.add_argument("--gravity", metavar="GX,GY,GZ",
+                   help="gravity in the world frame (default: 0,0,-9.81)")
     c.add_argument("--out", default="generated", metavar="DIR",
                    help="output folder (default: ./generated)")
     c.set_defaults(run=_codegen)

@@ -1,7 +1,8 @@
 """C code for a robot's controllers, dynamics and simulator step (``symse3 codegen``).
 
 :func:`generate` writes ONE .c/.h pair (CasADi's code generator, plain C99 with no dependency
-but libm) with, for the shipped mobile manipulator or any serial-chain URDF:
+but libm) with, for the shipped mobile manipulator or any URDF (the chain from its root to the tip
+frame, other joints locked, optionally on a holonomic planar base: ``Robot.from_urdf``):
 
 ========================================  =====================================================
 ``<robot>_ws_dynamic_<weighting>``        workspace controller, dynamic pull-back (Prop. 3,
@@ -43,20 +44,29 @@ __all__ = ["generate", "functions_for"]
 WEIGHTING = "inertia_diagonal"
 
 
-def _robot(urdf, tip):
+def _robot(urdf, tip, locked=None, base=None, armature=None, gravity=None):
     from symse3.robot import URDF_PATH, Robot, mobile_manipulator, parameters
 
+    options = {"locked": locked, "armature": armature}
+    if gravity is not None:
+        options["gravity"] = gravity
     if urdf is None:
-        if tip is None or tip == parameters.TIP_FRAME:
-            return mobile_manipulator()
-        return Robot.from_urdf(URDF_PATH, tip, armature=parameters.ARMATURE)
+        if base is not None:
+            raise ValueError("base: the shipped mobile manipulator has its holonomic base "
+                             "already (base_x, base_y, base_yaw); use base with --urdf")
+        if tip in (None, parameters.TIP_FRAME) and locked is None and armature is None:
+            return mobile_manipulator(**({} if gravity is None else {"gravity": gravity}))
+        if armature is None:
+            options["armature"] = dict(zip(parameters.JOINT_NAMES, parameters.ARMATURE,
+                                           strict=True))
+        return Robot.from_urdf(URDF_PATH, tip or parameters.TIP_FRAME, **options)
     if tip is None:
         raise ValueError("--tip: the end-effector frame is required with --urdf")
     path = Path(urdf)
     if not path.is_file():
         raise FileNotFoundError(f"URDF file not found: {path}")
     try:
-        return Robot.from_urdf(path, tip)
+        return Robot.from_urdf(path, tip, base=base, **options)
     except ValueError as err:  # keep the CLI's message on one line
         raise ValueError(" ".join(str(err).split())) from None
 
@@ -65,7 +75,9 @@ def functions_for(robot) -> list[ca.Function]:
     """The casadi.Functions that :func:`generate` writes for ``robot`` (module docstring)."""
     if robot.nq < 6:
         raise ValueError(f"{robot.name}: the workspace controller needs at least 6 joints (a "
-                         f"6 x n Jacobian of full row rank); this chain has {robot.nq}")
+                         f"6 x n Jacobian of full row rank); this chain has {robot.nq} free "
+                         f"joints ({', '.join(robot.joint_names)}): choose a tip further out, "
+                         "unlock joints, or add a planar base")
     fns = [control.workspace_controller(robot, "dynamic", WEIGHTING),
            control.workspace_controller(robot, "pinv", WEIGHTING),
            control.joint_controller(robot)]
@@ -88,15 +100,18 @@ def _writable(out: Path) -> None:
                          f"{err.strerror or err}") from None
 
 
-def generate(urdf=None, tip=None, out=Path("generated")) -> list[Path]:
+def generate(urdf=None, tip=None, out=Path("generated"), *, locked=None, base=None,
+             armature=None, gravity=None) -> list[Path]:
     """Write the C code of the controllers, dynamics and simulator step of a robot.
 
     ``urdf=None``: the shipped mobile manipulator (``tip`` optional: another frame of it as the
-    end effector); else a serial-chain URDF and its end-effector frame ``tip``. Writes
-    ``<robot>_symse3.c`` and ``<robot>_symse3.h`` into ``out`` (created if needed) and returns
-    their paths. Raises FileNotFoundError for a missing URDF and ValueError (one line) for a
-    URDF that is not a serial chain, an unknown frame, fewer than 6 joints, or an output folder
-    that cannot be written.
+    end effector); else a URDF and its end-effector frame ``tip``. ``locked`` (dict joint ->
+    value), ``base`` (None or "planar"), ``armature`` (per free joint) and ``gravity`` are those
+    of :meth:`symse3.robot.Robot.from_urdf`. Writes ``<robot>_symse3.c`` and
+    ``<robot>_symse3.h`` into ``out`` (created if needed) and returns their paths. Raises
+    FileNotFoundError for a missing URDF and ValueError (one line) for a URDF that cannot be
+    modelled, an unknown frame, fewer than 6 free joints, or an output folder that cannot be
+    written.
 
     >>> import tempfile
     >>> paths = generate(out=Path(tempfile.mkdtemp()))
@@ -104,7 +119,7 @@ def generate(urdf=None, tip=None, out=Path("generated")) -> list[Path]:
     ['mobile_manipulator_symse3.c', 'mobile_manipulator_symse3.h']
     """
     out = Path(out)
-    robot = _robot(urdf, tip)
+    robot = _robot(urdf, tip, locked, base, armature, gravity)
     functions = functions_for(robot)
     _writable(out)
     name = f"{robot.name}_symse3"

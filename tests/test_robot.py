@@ -127,8 +127,13 @@ def test_arm_matches_corke_dh_forward_kinematics(robot, states, k):
 
 def test_frame_poses_and_tip_frames_agree(robot, states):
     q = states["q"][0]
-    other = Robot.from_urdf(URDF_PATH, "puma_dh3", parameters.ARMATURE)
-    np.testing.assert_allclose(other.fk(q), robot.frame_pose(q, "puma_dh3"), atol=1e-15)
+    armature = dict(zip(parameters.JOINT_NAMES, parameters.ARMATURE, strict=True))
+    other = Robot.from_urdf(URDF_PATH, "puma_dh3", armature=armature)
+    # the joints past the tip are off its path: locked at 0
+    assert other.joint_names == robot.joint_names[:6]
+    assert other.locked == {"puma_joint4": 0.0, "puma_joint5": 0.0, "puma_joint6": 0.0}
+    np.testing.assert_array_equal(other.armature, robot.armature[:6])
+    np.testing.assert_allclose(other.fk(q[:6]), robot.frame_pose(q, "puma_dh3"), atol=1e-15)
     np.testing.assert_allclose(robot.frame_pose(q, "ee"), robot.fk(q), atol=1e-15)
     qs = ca.SX.sym("q", 9)
     assert isinstance(robot.frame_pose(qs, "puma_link2"), ca.SX)

@@ -1,19 +1,22 @@
 """A serial kinematic chain as constant data, read from a Pinocchio model.
 
-Pinocchio parses the URDF and merges fixed joints (model separated from computation, as in
-Pinocchio); this module copies the constants the symbolic algorithms (``algorithms.py``) need into
-plain numpy arrays in our conventions: twists and spatial inertias in (omega, v) order
-(design.md), poses as 4x4 matrices.
+Pinocchio parses the URDF, merges fixed joints and locked subtrees (``tree.py``; model separated
+from computation, as in Pinocchio); this module copies the constants the symbolic algorithms
+(``algorithms.py``) need into plain numpy arrays in our conventions: twists and spatial inertias
+in (omega, v) order, poses as 4x4 matrices. The planar base (a composite Pinocchio joint PX, PY,
+RZ) becomes three joints of the chain, the base body the last of them.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
 from symse3 import se3
+from symse3.robot.tree import PLANAR_BASE, check_frame
 
 __all__ = ["Joint", "Chain", "chain_from_pin", "frame_placement"]
 
@@ -23,6 +26,9 @@ _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevolute
 _CONTINUOUS = {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ",
                "JointModelRevoluteUnboundedUnaligned"}
 _PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
+
+# Pinocchio writes "no limit" as the largest double.
+_NO_LIMIT = 1e300
 
 # Placement entries this close to 0 are set to exactly 0: a URDF roll of pi/2 gives
 # cos = 6e-17 where the model means 0, and exact zeros keep the generated code sparse.
@@ -61,17 +67,30 @@ class Joint:
 
 @dataclass(frozen=True)
 class Chain:
-    """A serial chain: joints from the root outwards, the tip frame, gravity (world frame)."""
+    """A serial chain: joints from the root outwards, the tip frame, gravity (world frame).
+
+    ``body_of`` maps a Pinocchio joint id of the model to the index in ``joints`` of the body it
+    moves (-1: the root), for frames (a composite base is three joints of the chain).
+    """
 
     name: str
     joints: tuple[Joint, ...]
     tip_joint: int  # index into joints of the joint carrying the tip frame; -1 = the root
     tip_placement: np.ndarray  # tip frame in that joint's frame
     gravity: np.ndarray
+    body_of: tuple[int, ...]
 
     @property
     def n(self) -> int:
         return len(self.joints)
+
+    def with_armature(self, armature) -> Chain:
+        """The same chain with another armature per joint; ValueError if not n finite values
+        >= 0."""
+        a = _checked_armature(armature, self.n)
+        joints = [dataclasses.replace(j, armature=float(v)) for j, v in zip(self.joints, a,
+                                                                              strict=True)]
+        return dataclasses.replace(self, joints=tuple(joints))
 
 
 def _snap(a: np.ndarray) -> np.ndarray:
@@ -100,7 +119,7 @@ def _joint_kind(jmodel) -> tuple[str, bool]:
     if name in _PRISMATIC:
         return "prismatic", False
     raise ValueError(f"unsupported joint type {name} (supported: revolute, continuous, prismatic "
-                     "and fixed joints)")
+                     "and fixed joints, and a planar base)")
 
 
 def _axis(jmodel, kind: str) -> np.ndarray:
@@ -113,8 +132,43 @@ def _axis(jmodel, kind: str) -> np.ndarray:
     return _snap(axis / np.linalg.norm(axis))
 
 
+def _checked_armature(armature, n: int) -> np.ndarray:
+    try:
+        a = np.asarray(armature, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        a = np.full(0, np.nan)
+    if a.shape != (n,) or not np.all(np.isfinite(a)) or np.any(a < 0):
+        raise ValueError(f"armature: expected {n} finite non-negative numbers (one per free "
+                         f"joint), got {armature!r}")
+    return a
+
+
+def _limit(x: float) -> float:
+    return float(x) if abs(x) < _NO_LIMIT else float(np.copysign(np.inf, x))
+
+
+def _one_dof_joints(model: pin.Model, i: int) -> list:
+    """(joint model, placement, inertia, name, idx_q, idx_v) of each one-degree-of-freedom joint
+    of Pinocchio joint i: itself, or base x, y, yaw for the planar base (its body is the yaw's)."""
+    jmodel = model.joints[i]
+    if jmodel.shortname() != "JointModelComposite":
+        return [(jmodel, model.jointPlacements[i], model.inertias[i], model.names[i],
+                 jmodel.idx_q, jmodel.idx_v)]
+    comp = jmodel.extract()
+    if [j.shortname() for j in comp.joints] != ["JointModelPX", "JointModelPY", "JointModelRZ"]:
+        raise ValueError(f"joint {model.names[i]!r}: the only composite joint supported is the "
+                         "planar base (PX, PY, RZ)")
+    out = []
+    for k, sub in enumerate(comp.joints):
+        placement = comp.jointPlacements[k] if k else model.jointPlacements[i] * comp.jointPlacements[0]
+        inertia = model.inertias[i] if k == 2 else pin.Inertia.Zero()
+        out.append((sub, placement, inertia, PLANAR_BASE[k], jmodel.idx_q + k, jmodel.idx_v + k))
+    return out
+
+
 def chain_from_pin(model: pin.Model, tip_frame: str, armature=None, name: str = "robot") -> Chain:
-    """The serial chain of a Pinocchio model, ending at the frame ``tip_frame``.
+    """The serial chain of a Pinocchio model (a reduced model, ``tree.py``), ending at the frame
+    ``tip_frame``.
 
     Raises ValueError if the moving joints do not form one serial chain, if a joint type is not
     supported, or if ``tip_frame`` is not a frame of the model.
@@ -123,42 +177,34 @@ def chain_from_pin(model: pin.Model, tip_frame: str, armature=None, name: str = 
         if model.parents[i] != i - 1:
             raise ValueError(
                 f"not a serial chain: joint {model.names[i]!r} hangs from "
-                f"{model.names[model.parents[i]]!r}, not from {model.names[i - 1]!r} "
-                "(branching robots are not supported)")
-    tip_joint, tip_placement = frame_placement(model, tip_frame)
-    nv = model.nv
-    if armature is None:
-        armature = np.asarray(model.armature, dtype=float)
-    armature = np.asarray(armature, dtype=float).reshape(-1)
-    if armature.shape != (nv,) or not np.all(np.isfinite(armature)) or np.any(armature < 0):
-        raise ValueError(f"armature: expected {nv} finite non-negative numbers, got {armature}")
-    joints = []
+                f"{model.names[model.parents[i]]!r}, not from {model.names[i - 1]!r}; reduce the "
+                "tree to the chain to its tip first (symse3.robot.tree.reduce, Robot.from_urdf)")
+    armature = _checked_armature(model.armature if armature is None else armature, model.nv)
+    joints, body_of = [], [-1]
     for i in range(1, model.njoints):
-        jmodel = model.joints[i]
-        kind, continuous = _joint_kind(jmodel)
-        iq, iv = jmodel.idx_q, jmodel.idx_v
-        Y = model.inertias[i]
-        inertia = se3.operator_from_pin(np.asarray(Y.matrix()))
-        lower, upper = ((-np.inf, np.inf) if continuous
-                        else (model.lowerPositionLimit[iq], model.upperPositionLimit[iq]))
-        joints.append(Joint(
-            name=model.names[i], kind=kind, continuous=continuous, axis=_axis(jmodel, kind),
-            placement=_pose(model.jointPlacements[i]), inertia=_snap_relative(inertia),
-            mass=float(Y.mass), com=np.asarray(Y.lever, dtype=float).copy(),
-            armature=float(armature[iv]), lower=float(lower), upper=float(upper),
-            velocity_limit=float(model.velocityLimit[iv]),
-            effort_limit=float(model.effortLimit[iv])))
+        for jmodel, placement, Y, jname, iq, iv in _one_dof_joints(model, i):
+            kind, continuous = _joint_kind(jmodel)
+            inertia = se3.operator_from_pin(np.asarray(Y.matrix()))
+            lower, upper = ((-np.inf, np.inf) if continuous
+                            else (model.lowerPositionLimit[iq], model.upperPositionLimit[iq]))
+            joints.append(Joint(
+                name=jname, kind=kind, continuous=continuous, axis=_axis(jmodel, kind),
+                placement=_pose(placement), inertia=_snap_relative(inertia),
+                mass=float(Y.mass), com=np.asarray(Y.lever, dtype=float).copy(),
+                armature=float(armature[iv]), lower=_limit(lower), upper=_limit(upper),
+                velocity_limit=_limit(model.velocityLimit[iv]),
+                effort_limit=_limit(model.effortLimit[iv])))
+        body_of.append(len(joints) - 1)
     g = np.asarray(model.gravity.linear, dtype=float).copy()
-    return Chain(name=name, joints=tuple(joints), tip_joint=tip_joint, tip_placement=tip_placement,
-                 gravity=g)
+    chain = Chain(name=name, joints=tuple(joints), tip_joint=-1, tip_placement=np.eye(4),
+                  gravity=g, body_of=tuple(body_of))
+    tip_joint, tip_placement = frame_placement(chain, model, tip_frame)
+    return dataclasses.replace(chain, tip_joint=tip_joint, tip_placement=tip_placement)
 
 
-def frame_placement(model: pin.Model, frame: str) -> tuple[int, np.ndarray]:
-    """The index (into ``Chain.joints``; -1 = the root) of the joint carrying a frame of the
+def frame_placement(chain: Chain, model: pin.Model, frame: str) -> tuple[int, np.ndarray]:
+    """The index (into ``chain.joints``; -1 = the root) of the joint carrying a frame of the
     model, and the frame's placement in that joint's frame. ValueError for an unknown name."""
-    if not model.existFrame(frame):
-        names = [f.name for f in model.frames][1:]
-        listed = ", ".join(names[:12]) + (", ..." if len(names) > 12 else "")
-        raise ValueError(f"unknown frame {frame!r}; the model's frames are: {listed}")
+    check_frame(model, frame)
     f = model.frames[model.getFrameId(frame)]
-    return int(f.parentJoint) - 1, _pose(f.placement)
+    return chain.body_of[int(f.parentJoint)], _pose(f.placement)

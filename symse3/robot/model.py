@@ -1,7 +1,8 @@
-"""``Robot``: a serial-chain robot from a URDF, with symbolic kinematics and dynamics.
+"""``Robot``: a robot from a URDF, the chain to its tip, with symbolic kinematics and dynamics.
 
-Pinocchio parses the URDF and supplies the constant parameters (``chain.py``); the algorithms are
-ours, in CasADi SX (``algorithms.py``). Each quantity is one ``casadi.Function`` with named inputs,
+Pinocchio parses the URDF, reduces a tree to the chain from the root to the tip with the other
+joints locked (``tree.py``) and supplies the constant parameters (``chain.py``); the algorithms
+are ours, in CasADi SX (``algorithms.py``). Each quantity is one ``casadi.Function`` with named inputs,
 built once per robot (``robot.function(name)``); the methods call it with CasADi symbols
 (expression out) or with numbers (checked, numpy out).
 """
@@ -18,9 +19,10 @@ import pinocchio as pin
 
 from symse3._dual import is_symbolic, to_numpy
 from symse3.robot import algorithms as alg
+from symse3.robot import tree
 from symse3.robot.chain import Chain, chain_from_pin, frame_placement
 
-__all__ = ["Robot"]
+__all__ = ["Robot", "identifier"]
 
 # name -> (input names, output name, builder(chain, *SX inputs))
 _FUNCTIONS = {
@@ -38,12 +40,33 @@ _FUNCTIONS = {
 }
 
 
+def identifier(text: str, default: str = "robot") -> str:
+    """``text`` as a C identifier that CasADi accepts as a Function name: runs of other
+    characters become one ``_``, no leading or trailing ``_``, ``robot_`` before a leading digit
+    (``"2dof_planar"`` -> ``"robot_2dof_planar"``, ``"my--arm"`` -> ``"my_arm"``)."""
+    out = re.sub(r"[^0-9A-Za-z]+", "_", str(text)).strip("_") or default
+    return f"{default}_{out}" if out[0].isdigit() else out
+
+
+def _armature(armature, names, locked) -> np.ndarray | None:
+    """The armature per free joint, from a sequence (free-joint order) or a dict name -> value
+    (missing: 0; locked joints' entries do not matter)."""
+    if not isinstance(armature, dict):
+        return armature
+    unknown = [k for k in armature if k not in names and k not in locked]
+    if unknown:
+        raise ValueError(f"armature: {', '.join(map(repr, unknown))} not a joint of the model; "
+                         f"its joints are {', '.join(names)}")
+    return [armature.get(name, 0.0) for name in names]
+
+
 class Robot:
-    """A serial-chain robot: joint data, limits, and symbolic kinematics and dynamics.
+    """A robot's chain to its tip: joint data, limits, and symbolic kinematics and dynamics.
 
     Build it with :meth:`from_urdf` (or :func:`symse3.robot.mobile_manipulator`). Joint
-    coordinates are one number per joint (angle or displacement, also for continuous joints);
-    ``nq`` is their count. Twists are body twists in (omega, v) order (design.md).
+    coordinates are one number per free joint (angle or displacement, also for continuous
+    joints); ``nq`` is their count, ``joint_names`` their names in order, ``locked`` the URDF's
+    joints held fixed (name -> value). Twists are body twists in (omega, v) order (design.md).
 
     >>> from symse3.robot import mobile_manipulator
     >>> robot = mobile_manipulator()
@@ -53,7 +76,7 @@ class Robot:
     array([ 0.4521, -0.15  ,  1.7036])
     """
 
-    def __init__(self, chain: Chain, pin_model: pin.Model, tip_frame: str):
+    def __init__(self, chain: Chain, pin_model: pin.Model, tip_frame: str, locked=None):
         self.chain = chain
         self.pin_model = pin_model
         self.tip_frame = tip_frame
@@ -61,6 +84,7 @@ class Robot:
         self.name = chain.name
         self.nq = chain.n
         self.joint_names = tuple(j.name for j in chain.joints)
+        self.locked = dict(locked or {})
         self.lower = np.array([j.lower for j in chain.joints])
         self.upper = np.array([j.upper for j in chain.joints])
         self.velocity_limit = np.array([j.velocity_limit for j in chain.joints])
@@ -71,30 +95,46 @@ class Robot:
         self._frame_functions: dict[str, ca.Function] = {}
 
     @classmethod
-    def from_urdf(cls, path, tip_frame: str, armature=None, gravity=(0.0, 0.0, -9.81)) -> Robot:
-        """Load a serial-chain robot from a URDF file through Pinocchio.
+    def from_urdf(cls, path, tip_frame: str, *, locked=None, base=None, base_inertia=None,
+                  armature=None, gravity=(0.0, 0.0, -9.81)) -> Robot:
+        """Load a robot from a URDF file through Pinocchio: the chain from the root to
+        ``tip_frame``, every other joint locked (docs/robot.md).
 
         ``tip_frame`` names the end-effector frame (a link, or a fixed or moving joint, of the
-        URDF); ``armature`` is the reflected motor inertia per joint (default: zeros); gravity is
-        the world-frame vector. Supported joints: revolute, continuous, prismatic (any axis) and
-        fixed (merged into their parent link). Raises ValueError for a missing file, a robot that
-        is not one serial chain, an unsupported joint, or an unknown frame.
+        URDF). The model is the kinematic path from the URDF's root to it (the paper's chain,
+        Section 5); every moving joint off that path is locked at its value in ``locked`` (dict
+        joint name -> value), by default its neutral value (0 clamped into its limits), its
+        subtree's inertia carried by the link it hangs from: Pinocchio's ``buildReducedModel``
+        of the full URDF. Naming a joint of the path in ``locked`` locks it too. A mimic joint
+        follows its master (locked with it); one whose master is free is refused.
+
+        ``base="planar"`` adds the holonomic base of the paper's Nomad XR4000 (Section 5) under
+        the URDF's root: ``base_x``, ``base_y`` (prismatic), ``base_yaw`` (revolute about z),
+        unbounded, before the URDF's joints; the base body is the URDF's root link (its inertia,
+        with everything fixed or locked to it) plus ``base_inertia`` = (mass, com (3), 3x3
+        inertia about the com) if given, in the root link's frame. A URDF ``planar`` root joint
+        is read as the same three joints; a ``floating`` joint is refused (not in scope).
+
+        ``armature``: the reflected motor inertia per free joint, a sequence in ``joint_names``
+        order or a dict name -> value (default: zeros); ``gravity``: the world-frame vector.
+        Supported joints: revolute, continuous, prismatic (any axis) and fixed (merged into
+        their parent link). Raises ValueError, naming the reason and the way out, for a missing
+        file, a closed loop, an unsupported joint, an unknown frame or joint name, a locked
+        value outside the limits, or a chain with no free joint.
         """
-        path = Path(path)
-        if not path.is_file():
-            raise ValueError(f"URDF file not found: {path}")
-        try:
-            model = pin.buildModelFromUrdf(str(path))
-        except (RuntimeError, ValueError) as err:
-            raise ValueError(f"could not parse URDF {path}: {err}") from err
         g = np.asarray(gravity, dtype=float).reshape(-1)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
             raise ValueError(f"gravity: expected a finite 3-vector, got {gravity!r}")
+        reduction = tree.reduce(path, tip_frame, locked, base, base_inertia)
+        model = reduction.model
         model.gravity = pin.Motion(g, np.zeros(3))
-        name = re.sub(r"\W", "_", model.name or path.stem) or "robot"
-        chain = chain_from_pin(model, tip_frame, armature, name=name)
+        name = identifier(model.name or Path(path).stem)
+        chain = chain_from_pin(model, tip_frame, name=name)
+        if armature is not None:
+            names = [j.name for j in chain.joints]
+            chain = chain.with_armature(_armature(armature, names, reduction.locked))
         model.armature = np.array([j.armature for j in chain.joints])
-        return cls(chain, model, tip_frame)
+        return cls(chain, model, tip_frame, reduction.locked)
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, nq={self.nq}, tip={self.tip_frame!r})"
@@ -186,10 +226,10 @@ class Robot:
     def frame_function(self, frame: str) -> ca.Function:
         """The ``casadi.Function`` q -> 4x4 pose of a frame of the model, built once."""
         if frame not in self._frame_functions:
-            tip_joint, placement = frame_placement(self.pin_model, frame)
+            tip_joint, placement = frame_placement(self.chain, self.pin_model, frame)
             chain = dataclasses.replace(self.chain, tip_joint=tip_joint, tip_placement=placement)
             q = ca.SX.sym("q", self.nq)
-            ident = re.sub(r"\W", "_", frame)
+            ident = identifier(frame, "frame")
             self._frame_functions[frame] = ca.Function(
                 f"{self.name}_fk_{ident}", [q], [ca.cse(ca.SX(alg.fk(chain, q)))], ["q"],
                 ["pose"])
