@@ -74,7 +74,8 @@ def test_help_is_complete_with_examples(command, tmp_path):
                 "reproduce": ["--out", "--only", "--quick", "--quiet", "report", "fig02_aligned",
                               "C compiler"],
                 "bench": ["--only", "se3", "docs/benchmarks.md"],
-                "codegen": ["--urdf", "--tip", "--out", "_symse3.c", "serial"]}
+                "codegen": ["--urdf", "--tip", "--out", "_symse3.c", "--lock", "--base planar",
+                            "--armature", "--gravity", "locked"]}
     for word in expected[command[0] if command else ""]:
         assert word in text, word
 
@@ -144,11 +145,34 @@ def test_codegen_for_a_users_serial_urdf(tmp_path):
         assert name in header, name
 
 
-def test_urdf_that_is_not_a_serial_chain(tmp_path):
+def test_codegen_for_a_tree_on_a_planar_base_with_locks_armature_gravity(tmp_path):
+    """The tree's chain to 'tip' (2 joints, 'b1' locked) on a planar base: 5 joints, too few for
+    the workspace controller; with the 6-joint chain of a serial arm on the base it works."""
     (tmp_path / "branchy.urdf").write_text(_branching_urdf())
-    proc = symse3("codegen", "--urdf", "branchy.urdf", "--tip", "tip", "--out", "gen",
-                  cwd=tmp_path)
-    assert_one_line_error(proc, "serial")
+    proc = symse3("codegen", "--urdf", "branchy.urdf", "--tip", "tip", "--lock", "b1=0.5",
+                  "--base", "planar", "--out", "gen", cwd=tmp_path)
+    assert_one_line_error(proc, "at least 6 joints", "base_x, base_y, base_yaw, a1, a2")
+    (tmp_path / "arm.urdf").write_text(_serial_urdf())
+    proc = symse3("codegen", "--urdf", "arm.urdf", "--tip", "l5", "--lock", "j5=0.1",
+                  "--base", "planar", "--armature", "0,0,0,0.1,0.1,0.1,0.05,0.05",
+                  "--gravity", "0,0,-9.8", "--out", "gen", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    header = (tmp_path / "gen" / "serial_symse3.h").read_text()
+    assert "serial_ws_dynamic_inertia_diagonal(" in header
+    for bad, fragment in ((["--lock", "j5"], "JOINT=VALUE"), (["--lock", "j5=x"], "--lock j5"),
+                          (["--gravity", "0,0"], "--gravity: expected 3"),
+                          (["--armature", "1,2"], "armature: expected 8"),
+                          (["--lock", "j9=0"], "'j9' is not a joint of the URDF")):
+        proc = symse3("codegen", "--urdf", "arm.urdf", "--tip", "l5", "--base", "planar", *bad,
+                      "--out", "gen", cwd=tmp_path)
+        assert_one_line_error(proc, fragment)
+
+
+def test_urdf_that_cannot_be_modelled(tmp_path):
+    loop = _serial_urdf().replace("</robot>", _joint("loop", "l3", "l1") + "</robot>")
+    (tmp_path / "loop.urdf").write_text(loop)
+    proc = symse3("codegen", "--urdf", "loop.urdf", "--tip", "l5", "--out", "gen", cwd=tmp_path)
+    assert_one_line_error(proc, "closed kinematic loop at link 'l1'")
 
 
 def test_unknown_frame_name(tmp_path):

@@ -135,18 +135,17 @@ def test_generate_for_a_user_urdf_compiles(tmp_path):
 
 def test_generate_errors_are_one_line(tmp_path):
     arm = _six_dof_arm(tmp_path)
-    with pytest.raises(ValueError, match="unknown frame 'hand'") as err:
+    with pytest.raises(ValueError, match="frame 'hand' is not in the model") as err:
         codegen_robot.generate(urdf=arm, tip="hand", out=tmp_path / "c")
     assert "\n" not in str(err.value)
-    branched = arm.read_text().replace("</robot>", """
-  <joint name="extra" type="revolute"><parent link="l2"/><child link="x"/><axis xyz="0 0 1"/>
-    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+    floating = arm.read_text().replace("</robot>", """
+  <joint name="extra" type="floating"><parent link="l2"/><child link="x"/></joint>
   <link name="x"><inertial><mass value="1"/>
     <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
 </robot>""")
-    (tmp_path / "branched.urdf").write_text(branched)
-    with pytest.raises(ValueError, match="not a serial chain") as err:
-        codegen_robot.generate(urdf=tmp_path / "branched.urdf", tip="tool", out=tmp_path / "c")
+    (tmp_path / "floating.urdf").write_text(floating)
+    with pytest.raises(ValueError, match="floating base is not in the scope") as err:
+        codegen_robot.generate(urdf=tmp_path / "floating.urdf", tip="tool", out=tmp_path / "c")
     assert "\n" not in str(err.value)
     with pytest.raises(FileNotFoundError, match="URDF file not found"):
         codegen_robot.generate(urdf=tmp_path / "none.urdf", tip="tool", out=tmp_path / "c")

@@ -137,7 +137,7 @@ def test_frame_poses_and_tip_frames_agree(robot, states):
     np.testing.assert_allclose(robot.frame_pose(q, "ee"), robot.fk(q), atol=1e-15)
     qs = ca.SX.sym("q", 9)
     assert isinstance(robot.frame_pose(qs, "puma_link2"), ca.SX)
-    with pytest.raises(ValueError, match="unknown frame 'elbow'"):
+    with pytest.raises(ValueError, match="frame 'elbow' is not in the model"):
         robot.frame_pose(q, "elbow")
 
 
@@ -160,7 +160,8 @@ def _pin_reference(r, states):
         pq = r.pin_configuration(q)
         pin.framesForwardKinematics(model, data, pq)
         out["fk"].append(data.oMf[fid].homogeneous.copy())
-        out["J"].append(se3.from_pin(pin.computeFrameJacobian(model, data, pq, fid, pin.LOCAL)))
+        J = pin.computeFrameJacobian(model, data, pq, fid, pin.LOCAL)
+        out["J"].append(se3.from_pin(J).reshape(6, -1))
         out["M"].append(pin_sym(pin.crba(model, data, pq)))
         out["h"].append(pin.rnea(model, data, pq, dq, zero).copy())
         out["g"].append(pin.rnea(model, data, pq, zero, zero).copy())
@@ -339,19 +340,26 @@ def test_a_second_urdf_matches_pinocchio(tmp_path):
 
 
 def test_tip_frame_on_an_inner_body(tmp_path):
-    """A tip on the first body: the Jacobian's later columns are zero, as in Pinocchio."""
+    """A tip on the first body: the joints past it are off its path, locked at 0; the model is
+    the first joint with the rest of the arm rigidly attached, as Pinocchio's reduced model."""
     path = tmp_path / "arm.urdf"
     path.write_text(_TEST_ARM)
     r = Robot.from_urdf(path, "upper")
-    J = r.jacobian([0.3, 0.2, 0.1])
-    assert np.all(J[:, 1:] == 0) and np.any(J[:, 0] != 0)
+    assert r.joint_names == ("shoulder",) and r.locked == {"elbow": 0.0, "slide": 0.0}
+    assert r.jacobian([0.3]).shape == (6, 1)
+    full = pin.buildModelFromUrdf(str(path))
+    reduced = pin.buildReducedModel(full, [2, 3], pin.neutral(full))
+    np.testing.assert_allclose(r.pin_model.inertias[1].matrix(), reduced.inertias[1].matrix(),
+                               rtol=1e-15)
     rng = np.random.default_rng(4)
-    st = {"q": r.random_configurations(20, rng), "dq": rng.normal(0, 1, (20, 3)),
-          "ddq": rng.normal(0, 1, (20, 3)), "tau": rng.normal(0, 2, (20, 3))}
+    st = {"q": r.random_configurations(20, rng), "dq": rng.normal(0, 1, (20, 1)),
+          "ddq": rng.normal(0, 1, (20, 1)), "tau": rng.normal(0, 2, (20, 1))}
     _check_against_pin(r, st, _pin_reference(r, st))
 
 
-def test_branching_urdf_is_rejected(tmp_path):
+def test_a_branching_urdf_is_its_chain_to_the_tip(tmp_path):
+    """A second arm from the root is off the tool's path: locked, the model is the first arm
+    (tests/test_robot_tree.py checks trees against Pinocchio's reduced model)."""
     branched = _TEST_ARM.replace("</robot>", """
   <joint name="second_arm" type="revolute">
     <parent link="root"/><child link="other"/><axis xyz="0 0 1"/>
@@ -364,12 +372,18 @@ def test_branching_urdf_is_rejected(tmp_path):
 </robot>""")
     path = tmp_path / "branched.urdf"
     path.write_text(branched)
-    with pytest.raises(ValueError, match="not a serial chain"):
-        Robot.from_urdf(path, "tool")
+    r = Robot.from_urdf(path, "tool", locked={"second_arm": 0.5})
+    assert r.joint_names == ("shoulder", "elbow", "slide") and r.locked == {"second_arm": 0.5}
+    (tmp_path / "serial.urdf").write_text(_TEST_ARM)
+    serial = Robot.from_urdf(tmp_path / "serial.urdf", "tool")
+    q = r.random_configurations(3, 1)
+    for name in ("fk", "mass_matrix"):  # the second arm hangs from the fixed root
+        np.testing.assert_allclose(r.function(name).map(3)(q.T), serial.function(name).map(3)(q.T),
+                                   rtol=1e-15, atol=1e-15)
 
 
 def test_unknown_frame_missing_file_and_bad_armature(tmp_path):
-    with pytest.raises(ValueError, match="unknown frame 'hand'"):
+    with pytest.raises(ValueError, match="frame 'hand' is not in the model"):
         Robot.from_urdf(URDF_PATH, "hand")
     with pytest.raises(ValueError, match="not found"):
         Robot.from_urdf(tmp_path / "none.urdf", "ee")

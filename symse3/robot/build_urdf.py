@@ -72,8 +72,11 @@ def _arm_inertial(link: P.DHLink) -> str:
     return _inertial(link.mass, xyz, (link.alpha, 0.0, 0.0), *link.inertia)
 
 
-def urdf_text() -> str:
-    """The URDF of the Puma 560 on the Nomad XR4000 base, from ``parameters.py``."""
+def urdf_text(base_joints: bool = True) -> str:
+    """The URDF of the Puma 560 on the Nomad XR4000 base, from ``parameters.py``.
+
+    ``base_joints=False``: without the ground and the three base joints, the base body as the
+    root link; ``Robot.from_urdf(..., base="planar")`` puts the same three joints back."""
     m, r, h = P.BASE_MASS, P.BASE_RADIUS, P.BASE_HEIGHT
     ixx = m * (3 * r**2 + h**2) / 12
     out = ['<?xml version="1.0"?>\n',
@@ -86,16 +89,17 @@ def urdf_text() -> str:
            '<robot name="mobile_manipulator">\n']
     big = P.BASE_XY_LIMIT
     vel, eff = P.BASE_VELOCITY_LIMIT, P.BASE_EFFORT_LIMIT
-    out += [_link("ground"),
-            _joint("base_x", "prismatic", "ground", "base_x_link", _origin(), (1, 0, 0),
-                   (-big, big, eff[0], vel[0])),
-            _link("base_x_link"),
-            _joint("base_y", "prismatic", "base_x_link", "base_y_link", _origin(), (0, 1, 0),
-                   (-big, big, eff[1], vel[1])),
-            _link("base_y_link"),
-            _joint("base_yaw", "revolute", "base_y_link", "base", _origin(), (0, 0, 1),
-                   (-P.BASE_YAW_LIMIT, P.BASE_YAW_LIMIT, eff[2], vel[2])),
-            _link("base", _inertial(m, (0, 0, h / 2), (0, 0, 0), ixx, ixx, m * r**2 / 2)),
+    if base_joints:
+        out += [_link("ground"),
+                _joint("base_x", "prismatic", "ground", "base_x_link", _origin(), (1, 0, 0),
+                       (-big, big, eff[0], vel[0])),
+                _link("base_x_link"),
+                _joint("base_y", "prismatic", "base_x_link", "base_y_link", _origin(),
+                       (0, 1, 0), (-big, big, eff[1], vel[1])),
+                _link("base_y_link"),
+                _joint("base_yaw", "revolute", "base_y_link", "base", _origin(), (0, 0, 1),
+                       (-P.BASE_YAW_LIMIT, P.BASE_YAW_LIMIT, eff[2], vel[2]))]
+    out += [_link("base", _inertial(m, (0, 0, h / 2), (0, 0, 0), ixx, ixx, m * r**2 / 2)),
             _joint("arm_mount", "fixed", "base", "puma_link0",
                    _origin((0, 0, P.BASE_DECK_HEIGHT))),
             _link("puma_link0")]

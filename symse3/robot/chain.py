@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from symse3 import se3
-from symse3.robot.tree import PLANAR_BASE, check_frame
+from symse3.robot.tree import PLANAR_BASE, frame_id
 
 __all__ = ["Joint", "Chain", "chain_from_pin", "frame_placement"]
 
@@ -205,6 +205,5 @@ def chain_from_pin(model: pin.Model, tip_frame: str, armature=None, name: str = 
 def frame_placement(chain: Chain, model: pin.Model, frame: str) -> tuple[int, np.ndarray]:
     """The index (into ``chain.joints``; -1 = the root) of the joint carrying a frame of the
     model, and the frame's placement in that joint's frame. ValueError for an unknown name."""
-    check_frame(model, frame)
-    f = model.frames[model.getFrameId(frame)]
+    f = model.frames[frame_id(model, frame)]
     return chain.body_of[int(f.parentJoint)], _pose(f.placement)

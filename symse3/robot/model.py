@@ -59,6 +59,8 @@ def _armature(armature, names, locked) -> np.ndarray | None:
                          f"its joints are {', '.join(names)}")
     return [armature.get(name, 0.0) for name in names]
 
+_MATRICES = ("fk", "jacobian", "mass_matrix")
+
 
 class Robot:
     """A robot's chain to its tip: joint data, limits, and symbolic kinematics and dynamics.
@@ -80,7 +82,7 @@ class Robot:
         self.chain = chain
         self.pin_model = pin_model
         self.tip_frame = tip_frame
-        self.pin_frame_id = pin_model.getFrameId(tip_frame)
+        self.pin_frame_id = tree.frame_id(pin_model, tip_frame)
         self.name = chain.name
         self.nq = chain.n
         self.joint_names = tuple(j.name for j in chain.joints)
@@ -170,7 +172,9 @@ class Robot:
         if is_symbolic(*args):
             checked = [self._check_symbolic(a, n) for a, n in zip(args, inputs, strict=True)]
             return f(*checked)
-        out = to_numpy(f(*[self._check_numeric(a, n) for a, n in zip(args, inputs, strict=True)]))
+        out = f(*[self._check_numeric(a, n) for a, n in zip(args, inputs, strict=True)])
+        # matrices keep their shape (a 6 x 1 Jacobian of one joint); vectors are flat
+        out = np.array(out, dtype=float) if name in _MATRICES else to_numpy(out)
         if not np.all(np.isfinite(out)):
             raise ValueError(f"{name}: the result is not finite (singular articulated inertia?)")
         return out

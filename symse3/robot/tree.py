@@ -25,7 +25,7 @@ import pinocchio as pin
 
 from symse3.robot import urdf
 
-__all__ = ["PLANAR_BASE", "Reduction", "planar_base_joint", "reduce"]
+__all__ = ["PLANAR_BASE", "Reduction", "frame_id", "planar_base_joint", "reduce"]
 
 #: The coordinates of the holonomic planar base, in order (their names start with "base": the
 #: simulator's disturbances and default null-space gains recognise them).
@@ -56,11 +56,15 @@ def _frames_listing(model: pin.Model) -> str:
     return ", ".join(names[:15]) + (", ..." if len(names) > 15 else "")
 
 
-def check_frame(model: pin.Model, frame: str) -> None:
-    """ValueError naming the model's frames (links first) if ``frame`` is not one of them."""
-    if not isinstance(frame, str) or not model.existFrame(frame):
+def frame_id(model: pin.Model, frame: str) -> int:
+    """The id of the frame named ``frame`` (a link's if a joint has the same name); ValueError
+    naming the model's frames (links first) if there is none."""
+    ids = [i for i, f in enumerate(model.frames) if f.name == frame]
+    if not ids:
         raise ValueError(f"frame {frame!r} is not in the model: the model's frames are "
                          f"{_frames_listing(model)}")
+    links = [i for i in ids if model.frames[i].type == pin.FrameType.BODY]
+    return (links or ids)[0]
 
 
 def _inertia(spec) -> pin.Inertia:
@@ -72,13 +76,14 @@ def _inertia(spec) -> pin.Inertia:
         inertia = np.asarray(inertia, dtype=float).reshape(3, 3)
     except (TypeError, ValueError) as err:
         raise ValueError("base_inertia: expected (mass, com (3), 3x3 inertia about the com), "
-                         f"got {spec!r}") from err
+                         f"got {type(spec).__name__}") from err
     ok = (np.isfinite(mass) and mass >= 0 and np.all(np.isfinite(com))
           and np.all(np.isfinite(inertia)) and np.allclose(inertia, inertia.T)
           and np.min(np.linalg.eigvalsh(0.5 * (inertia + inertia.T))) >= -1e-12)
     if not ok:
         raise ValueError("base_inertia: expected a mass >= 0, a finite com and a symmetric "
-                         f"positive semi-definite inertia, got {spec!r}")
+                         f"positive semi-definite inertia, got mass {mass:g}, com "
+                         f"{com.tolist()}, inertia {inertia.tolist()}")
     return pin.Inertia(mass, com, 0.5 * (inertia + inertia.T))
 
 
@@ -94,7 +99,7 @@ def _full_model(tree: urdf.UrdfTree, path, base) -> pin.Model:
         name = _BASE if tree.planar_root is None else tree.planar_root.name
         model = pin.buildModelFromXML(tree.xml, planar_base_joint(), name)
         if tree.planar_root is not None:  # the planar joint's origin, and its parent link
-            original = pin.buildModelFromUrdf(str(path))
+            original = pin.buildModelFromXML(tree.original)
             model.jointPlacements[1] = original.jointPlacements[
                 original.getJointId(tree.planar_root.name)]
             model.addFrame(pin.Frame(tree.planar_root.parent, 0, 0, pin.SE3.Identity(),
@@ -184,6 +189,27 @@ def _configuration(model: pin.Model, values: dict[int, float]) -> np.ndarray:
     return q
 
 
+def _reduced(model: pin.Model, lock: list[int], q: np.ndarray) -> pin.Model:
+    """``pin.buildReducedModel``, which finds frames by name alone: a joint named as a link
+    (anymal's "LF_HAA", z1's fixed "gripperStator") is renamed for the call."""
+    links = {f.name for f in model.frames if f.type == pin.FrameType.BODY}
+    renamed = {}
+    for f in model.frames:
+        if f.type != pin.FrameType.BODY and f.name in links:
+            temporary = f"{f.name}#{len(renamed)}"
+            renamed[temporary] = f.name
+            if f.type == pin.FrameType.JOINT:
+                model.names[model.getJointId(f.name)] = temporary
+            f.name = temporary
+    reduced = pin.buildReducedModel(model, lock, q)
+    for m in (model, reduced):
+        for f in m.frames:
+            f.name = renamed.get(f.name, f.name)
+        for i, name in enumerate(m.names):
+            m.names[i] = renamed.get(name, name)
+    return reduced
+
+
 def reduce(path, tip_frame: str, locked=None, base=None, base_inertia=None) -> Reduction:
     """The model of the URDF at ``path`` from its root to ``tip_frame`` (module docstring).
 
@@ -200,13 +226,12 @@ def reduce(path, tip_frame: str, locked=None, base=None, base_inertia=None) -> R
             raise ValueError("base_inertia: only with base='planar' (or a planar root joint), "
                              "where it is added to the base body")
         model.appendBodyToJoint(1, _inertia(base_inertia), pin.SE3.Identity())
-    check_frame(model, tip_frame)
-    tip_joint = int(model.frames[model.getFrameId(tip_frame)].parentJoint)
+    tip_joint = int(model.frames[frame_id(model, tip_frame)].parentJoint)
     if tip_joint == 0:
         raise ValueError(f"no free joint between the root of the URDF and {tip_frame!r}: the "
                          "frame is fixed to the world; choose a tip past a moving joint")
     values = _lock_values(model, tree, tip_joint, locked)
-    reduced = pin.buildReducedModel(model, sorted(values), _configuration(model, values))
+    reduced = _reduced(model, sorted(values), _configuration(model, values))
     if reduced.nv == 0:
         raise ValueError(f"no free joint between the root of the URDF and {tip_frame!r}: every "
                          "joint on the way is locked; unlock one, or add base='planar'")

@@ -42,13 +42,14 @@ class UrdfJoint:
 @dataclass(frozen=True)
 class UrdfTree:
     """The tree of a URDF: its name, root link, joints by name, and the XML for Pinocchio
-    (without the planar root joint, if there was one: ``planar_root``)."""
+    (without the planar root joint, if there was one: ``planar_root``; ``original``: with it)."""
 
     name: str
     root: str
     joints: dict[str, UrdfJoint]
     xml: str
     planar_root: UrdfJoint | None
+    original: str
 
     @property
     def moving(self) -> list[str]:
@@ -146,6 +147,8 @@ def read(path) -> UrdfTree:
         raise ValueError(f"could not parse URDF {path}: {err}") from err
     if robot.tag != "robot":
         raise ValueError(f"{path}: not a URDF (the root element is <{robot.tag}>, not <robot>)")
+    if not robot.get("name"):
+        robot.set("name", path.stem)  # Pinocchio's parser requires one
     links = [e.get("name") for e in robot.findall("link")]
     joints = {}
     for elem in robot.findall("joint"):
@@ -171,6 +174,6 @@ def read(path) -> UrdfTree:
                              "joint in the xy plane of its origin frame: give it <axis xyz=\"0 0 "
                              "1\"/> (rotate its origin for another plane)")
         planar = j
-    xml = (ET.tostring(robot, encoding="unicode") if planar is None
-           else _without_planar_root(robot, planar))
-    return UrdfTree(robot.get("name") or path.stem, root, joints, xml, planar)
+    original = ET.tostring(robot, encoding="unicode")
+    xml = original if planar is None else _without_planar_root(robot, planar)
+    return UrdfTree(robot.get("name"), root, joints, xml, planar, original)
