@@ -161,7 +161,7 @@ def test_codegen_for_a_tree_on_a_planar_base_with_locks_armature_gravity(tmp_pat
     assert "serial_ws_dynamic_inertia_diagonal(" in header
     for bad, fragment in ((["--lock", "j5"], "JOINT=VALUE"), (["--lock", "j5=x"], "--lock j5"),
                           (["--gravity", "0,0"], "--gravity: expected 3"),
-                          (["--armature", "1,2"], "armature: expected 8"),
+                          (["--armature", "1,2"], "armature: expected 9"),
                           (["--lock", "j9=0"], "'j9' is not a joint of the URDF")):
         proc = symse3("codegen", "--urdf", "arm.urdf", "--tip", "l5", "--base", "planar", *bad,
                       "--out", "gen", cwd=tmp_path)
