@@ -5,7 +5,10 @@ Each module here whose name starts with ``fig`` or ``study`` defines
     make(out: pathlib.Path, quick: bool = False) -> list[pathlib.Path]
 
 which writes its files (PNG and PDF for figures, CSV for tables) into ``out`` and returns their
-paths. ``python -m figures`` and ``symse3 reproduce`` run them all, in name order.
+paths. ``python -m figures`` and ``symse3 reproduce`` run them all, in name order. A module that
+needs an optional package names its distribution in ``NEEDS`` (e.g. "example-robot-data"):
+without it, :func:`run` raises :class:`StepSkipped` and ``symse3 reproduce`` goes on without
+that step, saying why.
 """
 
 from __future__ import annotations
@@ -14,7 +17,12 @@ import contextlib
 import importlib
 import io
 import pkgutil
+from importlib import metadata
 from pathlib import Path
+
+
+class StepSkipped(Exception):
+    """A step that cannot run here (an optional package is missing); the message says why."""
 
 
 def steps() -> list[str]:
@@ -43,12 +51,20 @@ def _silenced():
 
 
 def run(name: str, out: Path, quick: bool = False, quiet: bool = False) -> list[Path]:
-    """Run one figure or study module and return the files it wrote.
+    """Run one figure or study module and return the files it wrote (StepSkipped if it needs
+    a package that is not installed).
 
     ``quiet``: silence the step's progress bars and printed output (``symse3 reproduce
     --quiet``); warnings and errors still reach stderr.
     """
     module = importlib.import_module(f"{__name__}.{name}")
+    needs = getattr(module, "NEEDS", None)
+    if needs is not None:
+        try:
+            metadata.distribution(needs)
+        except metadata.PackageNotFoundError:
+            raise StepSkipped(f"{name} needs {needs}, which is not installed "
+                              f"(pip install {needs})") from None
     out.mkdir(parents=True, exist_ok=True)
     with _silenced() if quiet else contextlib.nullcontext():
         return list(module.make(out, quick=quick))

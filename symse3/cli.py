@@ -71,7 +71,7 @@ def _reproduce(args) -> int:
         names = [s for s in names if any(s.startswith(n) for n in args.only)]
     _need_compiler("symse3 reproduce")  # the simulator and IK steps run generated C
     _writable_folder(out)
-    sections = []
+    sections, skipped = [], []
     start = time.perf_counter()
     bar = tqdm(names, unit="step", disable=args.quiet)
     for name in bar:
@@ -79,6 +79,9 @@ def _reproduce(args) -> int:
         t0 = time.perf_counter()
         try:
             paths = figures.run(name, out, quick=args.quick, quiet=args.quiet)
+        except figures.StepSkipped as why:
+            skipped.append(str(why))
+            continue
         except Exception as err:
             if os.environ.get("SYMSE3_DEBUG"):
                 raise
@@ -88,6 +91,8 @@ def _reproduce(args) -> int:
     bar.close()
     total = time.perf_counter() - start
     written = report.write(sections, out, total)
+    for why in skipped:  # also with --quiet: the report lacks these steps
+        print(f"symse3: skipped {why}", file=sys.stderr)
     if not args.quiet:
         for s in sections:
             print(f"  {s.name:<32s} {s.seconds:7.1f} s")

@@ -3,12 +3,15 @@ and the comparison of a ``Robot`` with it (fk, body Jacobian, M, bias, inverse a
 dynamics at random states).
 
 The reference follows the documented rules with Pinocchio's API only: the full model
-(``mimic=True``: a mimic joint follows its master; ``JointModelComposite(PX, PY, RZ)`` as root
+(``mimic=True``: a mimic joint follows its master; where Pinocchio cannot build that, the
+mimic tags are applied to the locked values here; ``JointModelComposite(PX, PY, RZ)`` as root
 joint for a planar base), every joint off the tip's path (and every joint named in ``locked``)
 locked at its given value or 0 clamped into its limits, ``pin.buildReducedModel``.
 """
 
 from __future__ import annotations
+
+import xml.etree.ElementTree as ET
 
 import numpy as np
 import pinocchio as pin
@@ -33,8 +36,12 @@ def reduced_model(xml: str, tip: str, locked=None, planar=False, placement=None,
                   base_inertia=None, gravity=(0.0, 0.0, -9.81), armature=None):
     """(reduced model, tip frame id): the reference of ``Robot.from_urdf`` on this URDF text."""
     locked = locked or {}
-    full = (pin.buildModelFromXML(xml, planar_base(), "base", mimic=True) if planar
-            else pin.buildModelFromXML(xml, mimic=True))
+    build = ((lambda mimic: pin.buildModelFromXML(xml, planar_base(), "base", mimic=mimic))
+             if planar else (lambda mimic: pin.buildModelFromXML(xml, mimic=mimic)))
+    try:
+        full, tags = build(True), {}
+    except ValueError:  # Pinocchio needs each master before its mimic joints (not romeo.urdf)
+        full, tags = build(False), _mimic_tags(xml)
     if placement is not None:
         full.jointPlacements[1] = placement
     if base_inertia is not None:
@@ -47,18 +54,34 @@ def reduced_model(xml: str, tip: str, locked=None, planar=False, placement=None,
                                              strict=True)}
     lock += [m for m, s in mimics.items() if s in lock and m not in lock]
     q = pin.neutral(full)
-    for i in lock:
+    values = {}
+    for i in sorted(lock, key=lambda i: full.names[i] in tags):  # masters before mimic joints
         j = full.joints[i]
         if j.nq == 0:  # a mimic joint: its value follows the master's in q
             continue
         lo, hi = full.lowerPositionLimit[j.idx_q], full.upperPositionLimit[j.idx_q]
         v = locked.get(full.names[i], 0.0 if j.nq != 1 else float(np.clip(0.0, lo, hi)))
+        if full.names[i] in tags:
+            master, k, o = tags[full.names[i]]
+            v = k * values[master] + o
+        values[full.names[i]] = v
         q[j.idx_q:j.idx_q + j.nq] = [np.cos(v), np.sin(v)] if j.nq == 2 else [v]
     reduced = pin.buildReducedModel(full, sorted(lock), q)
     reduced.gravity = pin.Motion(np.asarray(gravity, dtype=float), np.zeros(3))
     if armature is not None:
         reduced.armature = np.asarray(armature, dtype=float)
     return reduced, _frame(reduced, tip)
+
+
+def _mimic_tags(xml: str) -> dict[str, tuple[str, float, float]]:
+    """mimic joint -> (master, multiplier, offset), read from the URDF text."""
+    out = {}
+    for j in ET.fromstring(xml).iter("joint"):
+        m = j.find("mimic")
+        if m is not None and j.get("type") != "fixed":
+            out[j.get("name")] = (m.get("joint"), float(m.get("multiplier", 1.0)),
+                                  float(m.get("offset", 0.0)))
+    return out
 
 
 def configuration(model, q) -> np.ndarray:
