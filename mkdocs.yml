@@ -59,6 +59,7 @@ nav:
       - Solving and comparing the OCP: tutorials/ocp.md
       - Your own URDF, its controller in C: tutorials/urdf-codegen.md
       - Calling the generated C from your loop: tutorials/c-loop.md
+      - Your robot on a mobile base: tutorials/mobile-base.md
   - Topics:
       - Metric geometry (Section 2): metric.md
       - De Casteljau splines (Section 3.2): casteljau.md
