@@ -1,6 +1,7 @@
 """Robot models with symbolic kinematics and dynamics (paper Sections 5 and 6).
 
-``Robot.from_urdf(path, tip_frame)`` loads any serial-chain URDF through Pinocchio;
+``Robot.from_urdf(path, tip_frame)`` loads a URDF through Pinocchio as its chain from the root
+to the tip (a tree's other joints locked; ``base="planar"`` adds a holonomic base);
 :func:`mobile_manipulator` returns the shipped Puma 560 on a Nomad XR4000 base (docs/robot.md).
 """
 

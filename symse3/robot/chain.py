@@ -160,7 +160,9 @@ def _one_dof_joints(model: pin.Model, i: int) -> list:
                          "planar base (PX, PY, RZ)")
     out = []
     for k, sub in enumerate(comp.joints):
-        placement = comp.jointPlacements[k] if k else model.jointPlacements[i] * comp.jointPlacements[0]
+        placement = comp.jointPlacements[k]
+        if k == 0:
+            placement = model.jointPlacements[i] * placement
         inertia = model.inertias[i] if k == 2 else pin.Inertia.Zero()
         out.append((sub, placement, inertia, PLANAR_BASE[k], jmodel.idx_q + k, jmodel.idx_v + k))
     return out

@@ -2,8 +2,8 @@
 
 Pinocchio parses the URDF, reduces a tree to the chain from the root to the tip with the other
 joints locked (``tree.py``) and supplies the constant parameters (``chain.py``); the algorithms
-are ours, in CasADi SX (``algorithms.py``). Each quantity is one ``casadi.Function`` with named inputs,
-built once per robot (``robot.function(name)``); the methods call it with CasADi symbols
+are ours, in CasADi SX (``algorithms.py``). Each quantity is one ``casadi.Function`` with named
+inputs, built once per robot (``robot.function(name)``); the methods call it with CasADi symbols
 (expression out) or with numbers (checked, numpy out).
 """
 

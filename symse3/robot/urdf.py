@@ -161,7 +161,8 @@ def read(path) -> UrdfTree:
     planar = None
     for j in joints.values():
         if j.type == "floating":
-            raise ValueError(f"URDF joint {j.name!r} is floating: " + _FLOATING.format(child=j.child))
+            raise ValueError(f"URDF joint {j.name!r} is floating: "
+                             + _FLOATING.format(child=j.child))
         if j.type != "planar":
             continue
         others = [o.name for o in joints.values() if o.parent == root and o is not j]
