@@ -4,7 +4,7 @@ example-robot-data``, about 400 MB of meshes and URDFs), found where pip install
 The package has no Python module: its files lie under ``cmeel.prefix/share/example-robot-data/
 robots/``; :func:`folder` reads the location from the installed distribution's metadata.
 
->>> path = urdf("panda_description/urdf/panda.urdf")  # doctest: +SKIP
+``urdf("panda_description/urdf/panda.urdf")`` is the path of the Panda's URDF.
 """
 
 from __future__ import annotations
