@@ -4,8 +4,9 @@ Every geometric function of symse3 is written once, as a builder of CasADi expre
 decorator :func:`dual` turns such a builder into a public function that
 
 * returns the expression when any argument is an ``SX`` or ``MX`` symbol or expression, and
-* otherwise checks the numeric arguments (shape, finiteness, orthonormality), evaluates a
-  ``casadi.Function`` built once from the same builder, and returns float64 numpy arrays.
+* otherwise checks the numeric arguments (shape, finiteness, orthonormality; leading batch
+  dimensions allowed), evaluates generated C built once from the same builder
+  (``symse3._numeric``), and returns float64 numpy arrays.
 
 So numeric values, derivatives and generated C all come from one expression.
 """
@@ -18,8 +19,8 @@ import inspect
 import casadi as ca
 import numpy as np
 
+from symse3._numeric import FrontDoor
 from symse3._series import MAX_ANGLE
-from symse3._threads import PerThread
 
 #: Tolerance on ``R^T R = I`` and ``det R = 1`` for numeric rotations.
 ORTHONORMAL_TOL = 1e-9
@@ -151,70 +152,33 @@ def to_numpy(value):
     return a
 
 
-class NumericEvaluator:
-    """Fast numeric calls of a casadi.Function from Python, through a ``FunctionBuffer``.
-
-    A plain ``Function.__call__`` with numpy arguments costs 20-30 us of conversion; writing the
-    arguments into preallocated arrays that the buffer reads costs about 2 us. One buffer per
-    thread keeps this safe to use from several threads. Outputs are densified copies.
-    """
-
-    def __init__(self, function: ca.Function):
-        self.function = function
-        self.in_shapes = [function.size_in(i) for i in range(function.n_in())]
-        self.out_shapes = [function.size_out(i) for i in range(function.n_out())]
-        self.dense = all(function.sparsity_in(i).is_dense() for i in range(function.n_in())) \
-            and all(function.sparsity_out(i).is_dense() for i in range(function.n_out()))
-        self._state = PerThread(self._buffer)
-
-    def _buffer(self):
-        buf, trigger = self.function.buffer()
-        ins = [np.zeros(r * c) for r, c in self.in_shapes]
-        outs = [np.zeros(r * c) for r, c in self.out_shapes]
-        for i, a in enumerate(ins):
-            buf.set_arg(i, memoryview(a))
-        for i, a in enumerate(outs):
-            buf.set_res(i, memoryview(a))
-        return buf, trigger, ins, outs
-
-    def __call__(self, *args: np.ndarray) -> list[np.ndarray]:
-        """Evaluate with float64 arrays of the input shapes; returns 2-D arrays."""
-        if not self.dense:
-            res = self.function(*args)
-            res = list(res) if isinstance(res, (tuple, list)) else [res]
-            return [np.array(r, dtype=float) for r in res]
-        _, trigger, ins, outs = self._state.get()
-        for a, x in zip(ins, args, strict=True):
-            a[:] = np.ravel(x, order="F")
-        trigger()
-        return [o.reshape(shape, order="F").copy() for o, shape in zip(outs, self.out_shapes,
-                                                                          strict=True)]
-
-
-def dual(*kinds: str, name: str | None = None):
+def dual(*kinds: str, name: str | None = None, singular=None):
     """Decorator: make an expression builder usable with CasADi symbols and with numbers.
 
     ``kinds`` names the kind of each positional argument (see :func:`spec`). The builder is called
-    with CasADi expressions only. For numeric calls a ``casadi.Function`` is built from SX symbols
-    on first use and cached; its outputs are checked to be finite (a non-finite output means the
-    input is at a singularity of the formula, which is reported as ValueError).
+    with CasADi expressions only. Numeric calls go through a :class:`symse3._numeric.FrontDoor`:
+    arguments may carry leading batch dimensions (broadcast against each other), and the whole
+    batch is one call of generated C built from the same builder (CasADi's virtual machine where
+    there is no C compiler). Inputs are checked as by :func:`check_numeric`; a non-finite output
+    means the input is at a singularity of the formula, and ``singular = (predicate, reason)``
+    declares one where the formula stays finite but meaningless (ValueError with ``reason``).
+    ``public.function()`` is the plain ``casadi.Function`` of the builder (column-major), for
+    derivatives, ``map`` and code generation.
     """
 
     def wrap(builder):
         names = list(inspect.signature(builder).parameters)[: len(kinds)]
+        fname = name or f"{builder.__module__.rsplit('.', 1)[-1]}_{builder.__name__}"
 
         @functools.cache
         def compiled() -> ca.Function:
             syms = [ca.SX.sym(n, *spec(k)[0]) for n, k in zip(names, kinds, strict=True)]
             out = builder(*syms)
             outs = list(out) if isinstance(out, tuple) else [out]
-            fname = name or f"{builder.__module__.rsplit('.', 1)[-1]}_{builder.__name__}"
             return ca.Function(fname, syms, [ca.densify(o) for o in outs], names,
                                [f"o{i}" for i in range(len(outs))])
 
-        @functools.cache
-        def evaluator() -> NumericEvaluator:
-            return NumericEvaluator(compiled())
+        front_door = FrontDoor(builder, kinds, names, fname, singular)
 
         @functools.wraps(builder)
         def public(*args):
@@ -228,18 +192,11 @@ def dual(*kinds: str, name: str | None = None):
                     for a, k, n in zip(args, kinds, names, strict=True)
                 ]
                 return builder(*checked)
-            checked = [check_numeric(a, k, n) for a, k, n in zip(args, kinds, names, strict=True)]
-            outs = [to_numpy(r) for r in evaluator()(*checked)]
-            for o in outs:
-                if not np.isfinite(np.sum(o)):
-                    raise ValueError(
-                        f"{builder.__name__}: the input is at a singularity of this map "
-                        "(the result is not finite)"
-                    )
-            return outs[0] if len(outs) == 1 else tuple(outs)
+            return front_door(*args)
 
         public.function = compiled
         public.builder = builder
+        public.front_door = front_door
         return public
 
     return wrap

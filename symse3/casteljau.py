@@ -45,7 +45,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from symse3 import se3, so3
+from symse3 import _numeric, se3, so3
 from symse3._dual import check_numeric, is_symbolic
 
 __all__ = ["STRUCTURES", "Curve", "SampledCurve", "cubic", "spline", "sample_and_hold",
@@ -252,8 +252,15 @@ _OUTPUTS = ("pose", "twist", "acceleration")
 
 
 @functools.cache
-def _evaluator_map(structure: str, n: int) -> ca.Function:
-    return _evaluator(structure).map(n) if n > 1 else _evaluator(structure)
+def _numeric_evaluator(structure: str) -> ca.Function:
+    """:func:`_evaluator` with the pose written row-major (numpy's layout), for the batch loop
+    of the numeric front door (symse3._numeric.batch_backend)."""
+    t, t0, T = ca.SX.sym("t"), ca.SX.sym("t0"), ca.SX.sym("T")
+    ctrl = ca.SX.sym("ctrl", _NCTRL[structure])
+    pose, twist, acc = _evaluator(structure)(t, t0, T, ctrl)
+    return ca.Function(f"casteljau_{structure}_numeric", [t, t0, T, ctrl],
+                       [ca.vec(pose.T), twist, acc], ["t", "t0", "T", "ctrl"],
+                       ["pose", "twist", "acceleration"])
 
 
 class Curve:
@@ -296,34 +303,34 @@ class Curve:
 
     def evaluate(self, t):
         """``(pose, twist, acceleration)`` at numeric times t from one evaluation:
-        ``(4, 4), (6,), (6,)`` for a float, ``(n, 4, 4), (n, 6), (n, 6)`` for n times."""
+        ``(4, 4), (6,), (6,)`` for a float, ``(..., 4, 4), (..., 6), (..., 6)`` for an array of
+        times of shape ``(...)``: one call of generated C for all of them (symse3._numeric)."""
         if self.params:
             raise ValueError("the boundary data of this curve are symbolic: evaluate it at a "
                              "symbol t, or call curve.function with values for curve.params")
-        ts = np.asarray(t, dtype=float)
-        if ts.ndim > 1 or not np.all(np.isfinite(ts)):
-            raise ValueError(f"t: expected a finite float or 1-D array of times, got {t!r}")
+        try:
+            ts = np.asarray(t, dtype=float)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"t: expected a float or an array of times, got {t!r}") from err
+        if not np.all(np.isfinite(ts)):
+            raise ValueError(f"t: expected finite times, got {t!r}")
         tol = _DOMAIN_TOL * max(1.0, abs(self.t0) + self.T)
         if ts.size and (ts.min() < self.t0 - tol or ts.max() > self.t0 + self.T + tol):
             raise ValueError(f"t: the curve is defined on [{self.t0}, {self.t0 + self.T}], got "
                              f"times in [{ts.min()}, {ts.max()}]")
-        if ts.ndim == 1 and ts.size == 0:
-            return np.zeros((0, 4, 4)), np.zeros((0, 6)), np.zeros((0, 6))
-        tt = np.atleast_1d(ts)
+        tt = ts.reshape(-1)
         n = tt.size
         starts, durations, ctrl = self._segments
         k = np.clip(np.searchsorted(starts, tt, side="right") - 1, 0, starts.size - 1)
-        res = _evaluator_map(self.structure, n)(
-            tt.reshape(1, -1), starts[k].reshape(1, -1), durations[k].reshape(1, -1),
-            ctrl[:, k])
-        pose, twist, acc = (np.array(r) for r in res)
-        if not (np.all(np.isfinite(pose)) and np.all(np.isfinite(twist))
-                and np.all(np.isfinite(acc))):
+        # one batch of generated C (the per-structure segment evaluator), any number of times
+        pose, twist, acc = _numeric.batch_backend(_numeric_evaluator(self.structure)).evaluate(
+            n, [tt, starts[k], durations[k], np.ascontiguousarray(ctrl[:, k].T)],
+            [1, 1, 1, ctrl.shape[0]])
+        if not (np.isfinite(pose.sum()) and np.isfinite(twist.sum()) and np.isfinite(acc.sum())):
             raise ValueError("non-finite value (a leg of the control polygon reached a rotation "
                              "of pi)")
-        if ts.ndim == 0:
-            return pose, twist[:, 0], acc[:, 0]
-        return pose.reshape(4, n, 4).transpose(1, 0, 2), twist.T, acc.T
+        return (pose.reshape(*ts.shape, 4, 4), twist.reshape(*ts.shape, 6),
+                acc.reshape(*ts.shape, 6))
 
     def _evaluate(self, t, which: int):
         if is_symbolic(t):

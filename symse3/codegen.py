@@ -9,27 +9,26 @@ unchanged function is never recompiled and a cache shared between machines never
 library built for another; the compiled file is moved into place atomically, which makes
 concurrent builds of the same source safe (from threads and from processes).
 
-The cache heals itself: each library has a SHA-256 stamp written after it was compiled; a library
-whose stamp does not match (truncated, overwritten) or that fails to load (another architecture,
+The cache heals itself (``symse3._cache``): each library has a SHA-256 stamp; a library whose
+stamp does not match (truncated, overwritten) or that fails to load (another architecture,
 another compiler's runtime) is rebuilt once, with a one-line :class:`CacheWarning`. Temporary
-files of an interrupted build are removed by the next build in that folder. A cache folder that
-cannot be created or written falls back to a per-user folder in the system's temporary directory,
-with a warning.
+files of an interrupted build are removed by later builds. A cache folder that cannot be created
+or written falls back to a per-user folder in the system's temporary directory, with a warning.
+
+``build(..., batch=True)`` also compiles a loop over n items per function, which
+:func:`batch` loads as a :class:`~symse3.cfunction.BatchFunction`; :class:`CFunction` calls one
+function with numpy buffers (both in ``symse3.cfunction``).
 """
 
 from __future__ import annotations
 
-import ctypes
 import functools
 import hashlib
 import os
 import shutil
-import socket
 import subprocess
 import sys
 import tempfile
-import threading
-import time
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,11 +36,13 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from symse3._threads import PerThread
+from symse3 import _cache
+from symse3._cache import CacheWarning, cache_dir
+from symse3.cfunction import BatchFunction, CFunction, batch_source
 
-__all__ = ["build", "generate", "CompiledLibrary", "CFunction", "CompilerNotFound",
-           "CompileError", "LoadError", "CacheWarning", "cache_dir", "find_compiler",
-           "compile_flags", "native_target"]
+__all__ = ["build", "batch", "generate", "CompiledLibrary", "CFunction", "BatchFunction",
+           "CompilerNotFound", "CompileError", "LoadError", "CacheWarning", "cache_dir",
+           "find_compiler", "compile_flags", "native_target"]
 
 CFLAGS = ["-O3", "-fPIC", "-shared"]
 NATIVE = "-march=native"
@@ -57,53 +58,6 @@ class CompileError(RuntimeError):
 
 class LoadError(RuntimeError):
     """A freshly compiled library could not be loaded (after the one rebuild of a bad cache)."""
-
-
-class CacheWarning(UserWarning):
-    """The compiled-code cache needed repair: a damaged library rebuilt, or a fallback folder."""
-
-
-#: Suffix of the temporary files of a build (``<name>.<host>.<pid>.<thread>.tmp``).
-_TMP = ".tmp"
-#: Temporary files of another host (whose processes we cannot see) older than this are stale.
-_STALE_SECONDS = 24 * 3600
-
-
-def _configured_cache() -> Path:
-    return Path(os.environ.get("SYMSE3_CACHE") or Path.home() / ".cache" / "symse3")
-
-
-@functools.cache
-def _usable_cache(configured: Path) -> Path:
-    """``configured`` if it can be created and written, else a per-user temporary folder."""
-    for candidate in (configured, Path(tempfile.gettempdir()) / f"symse3-cache-{_user()}"):
-        try:
-            candidate.mkdir(parents=True, exist_ok=True)
-            with tempfile.TemporaryFile(dir=candidate):
-                pass
-        except OSError as err:
-            reason = err
-            continue
-        if candidate != configured:
-            warnings.warn(f"symse3: cannot write the cache folder {configured} ({reason}); "
-                          f"using {candidate} (set SYMSE3_CACHE to choose another)",
-                          CacheWarning, stacklevel=3)
-        return candidate
-    raise OSError(f"symse3: no writable cache folder: {configured} ({reason}); set SYMSE3_CACHE")
-
-
-def _user() -> str:
-    try:
-        return str(os.getuid())
-    except AttributeError:  # Windows
-        return os.environ.get("USERNAME", "user")
-
-
-def cache_dir() -> Path:
-    """Where compiled libraries are kept: ``$SYMSE3_CACHE`` or ``~/.cache/symse3``; if that folder
-    cannot be created or written (a read-only home on a cluster node), a per-user folder in the
-    system's temporary directory, with a :class:`CacheWarning`."""
-    return _usable_cache(_configured_cache())
 
 
 def find_compiler() -> str:
@@ -166,9 +120,10 @@ class CompiledLibrary:
         return iter(self.functions)
 
 
-def generate(functions, name: str, directory) -> tuple[Path, Path]:
+def generate(functions, name: str, directory, batch: bool = False) -> tuple[Path, Path]:
     """Write ``<name>.c`` and ``<name>.h`` for the functions into ``directory`` (no compiler
-    needed); returns their paths. :func:`build` compiles what this writes."""
+    needed); returns their paths. :func:`build` compiles what this writes. ``batch``: append
+    the ``<f>_batch`` loop of each function (:class:`~symse3.cfunction.BatchFunction`)."""
     if isinstance(functions, ca.Function):
         functions = [functions]
     directory = Path(directory)
@@ -177,89 +132,26 @@ def generate(functions, name: str, directory) -> tuple[Path, Path]:
         gen.add(f)
     directory.mkdir(parents=True, exist_ok=True)
     gen.generate(str(directory) + os.sep)  # the argument is a prefix: the folder, with a slash
-    return directory / (name + ".c"), directory / (name + ".h")
-
-
-def _staging(path: Path) -> Path:
-    """A temporary name beside ``path``, unique to this host, process and thread."""
-    owner = f"{socket.gethostname()}.{os.getpid()}.{threading.get_ident()}"
-    return path.with_name(f"{path.name}.{owner}{_TMP}")
-
-
-def _write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file and a rename: a reader sees the old
-    or the new content, never a part."""
-    staged = _staging(path)
-    try:
-        staged.write_bytes(data)
-        os.replace(staged, path)
-    finally:
-        staged.unlink(missing_ok=True)
-
-
-def _remove_stale_temporaries(pattern: str, folder: Path) -> None:
-    """Remove the temporary files of interrupted builds (``folder.glob(pattern)``): this
-    host's whose process is gone, and any older than a day (another host's)."""
-    host = socket.gethostname()
-    for tmp in folder.glob(pattern):
-        parts = tmp.name[: -len(_TMP)].rsplit(".", 3)
-        if len(parts) != 4:
-            continue
-        try:
-            if parts[1] == host:
-                stale = not _alive(int(parts[2]))
-            else:
-                stale = time.time() - tmp.stat().st_mtime > _STALE_SECONDS
-            if stale:
-                tmp.unlink()
-        except (OSError, ValueError):
-            continue  # removed by someone else, or not one of ours
-
-
-def _alive(pid: int) -> bool:
-    if pid == os.getpid():
-        return True
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True  # exists, another user's
-    return True
-
-
-def _digest(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
-def _stamp(library: Path) -> Path:
-    return library.with_name(library.name + ".sha256")
+    c_file = directory / (name + ".c")
+    if batch:
+        with c_file.open("a") as fh:
+            fh.writelines(batch_source(f) for f in functions)
+    return c_file, directory / (name + ".h")
 
 
 def _compile(cc: str, flags: list[str], c_file: Path, library: Path) -> None:
     """Compile ``c_file`` into ``library`` and stamp it with its SHA-256, both moved into place
     atomically (the stamp first: a reader never sees a new library with an old stamp)."""
-    staged = _staging(library)
+    staged = _cache.staging(library)
     cmd = [cc, *flags, str(c_file), "-o", str(staged), "-lm"]
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
             raise CompileError(f"{' '.join(cmd)} failed:\n{proc.stderr.strip()}")
-        _write_atomic(_stamp(library), _digest(staged).encode())
+        _cache.write_atomic(_cache.stamp(library), _cache.digest(staged).encode())
         os.replace(staged, library)
     finally:
         staged.unlink(missing_ok=True)
-
-
-def _damage(library: Path) -> str | None:
-    """Why the cached ``library`` cannot be trusted (no stamp, or a stamp that does not match
-    its content), or None if it is intact."""
-    stamp = _stamp(library)
-    try:
-        expected = stamp.read_text().strip()
-    except OSError:
-        return "it has no checksum stamp (built by an older symse3?)"
-    return None if _digest(library) == expected else "damaged: its checksum does not match"
 
 
 def _load(functions, library: Path) -> dict[str, ca.Function]:
@@ -272,7 +164,8 @@ def _first_line(err: Exception) -> str:
                 lines[-1] if lines else type(err).__name__)
 
 
-def build(functions, name: str, directory=None, native: bool = True) -> CompiledLibrary:
+def build(functions, name: str, directory=None, native: bool = True,
+          batch: bool = False) -> CompiledLibrary:
     """Generate, compile and load C code for one or more ``casadi.Function`` objects.
 
     Parameters
@@ -286,6 +179,8 @@ def build(functions, name: str, directory=None, native: bool = True) -> Compiled
     native : bool
         Compile for this machine's CPU (``-march=native``, if the compiler has it). Pass False
         for a library that is to run on other machines of the same architecture.
+    batch : bool
+        Also compile each function's ``<f>_batch`` loop (for :func:`batch`).
 
     Returns
     -------
@@ -317,7 +212,7 @@ def build(functions, name: str, directory=None, native: bool = True) -> Compiled
     target = native_target(cc) if NATIVE in flags else ""
 
     with tempfile.TemporaryDirectory() as tmp:
-        c_tmp, h_tmp = generate(functions, name, Path(tmp))
+        c_tmp, h_tmp = generate(functions, name, Path(tmp), batch)
         source = c_tmp.read_bytes() + h_tmp.read_bytes()
         key = source + " ".join([cc, *flags, target]).encode()
         digest = hashlib.sha256(key).hexdigest()[:16]
@@ -327,12 +222,12 @@ def build(functions, name: str, directory=None, native: bool = True) -> Compiled
         c_file, header = out / c_tmp.name, out / h_tmp.name
         library = out / f"{name}-{digest}{'.dll' if sys.platform == 'win32' else '.so'}"
         if root is None:
-            _remove_stale_temporaries(f"*{_TMP}", out)
+            _cache.remove_stale_temporaries(f"*{_cache.TMP}", out)
         else:  # an interrupted build of any library of the cache (its key may differ from ours)
-            _remove_stale_temporaries(f"*/*{_TMP}", root)
+            _cache.remove_stale_temporaries(f"*/*{_cache.TMP}", root)
         for src, dst in ((c_tmp, c_file), (h_tmp, header)):
             if not dst.exists() or dst.read_bytes() != src.read_bytes():
-                _write_atomic(dst, src.read_bytes())
+                _cache.write_atomic(dst, src.read_bytes())
     return CompiledLibrary(name, c_file, header, library,
                            _load_healed(functions, cc, flags, c_file, library))
 
@@ -343,7 +238,7 @@ def _load_healed(functions, cc: str, flags: list[str], c_file: Path, library: Pa
     fresh = not library.exists()
     if fresh:
         _compile(cc, flags, c_file, library)
-    reason = None if fresh else _damage(library)
+    reason = None if fresh else _cache.damage(library)
     if reason is None:
         try:
             return _load(functions, library)
@@ -361,62 +256,21 @@ def _load_healed(functions, cc: str, flags: list[str], c_file: Path, library: Pa
         raise LoadError(f"{library} was rebuilt but does not load: {_first_line(err)}") from err
 
 
-class CFunction:
-    """A compiled ``casadi.Function`` of a :func:`build` library, called through ctypes with
-    numpy buffers: ``f(*inputs) -> [outputs]`` (dense, float64, column-major).
+def batch(function: ca.Function, name: str | None = None, directory=None,
+          native: bool = True) -> BatchFunction:
+    """``function`` compiled with its batch loop (:func:`build` with ``batch=True``, cached),
+    loaded as a :class:`~symse3.cfunction.BatchFunction`: n evaluations in one C call.
 
-    ``casadi.external`` converts every input and output to ``casadi.DM`` (for the tables of a
-    long simulation that costs more than the simulation itself); here the numpy arrays are handed
-    to the generated C directly. Inputs and outputs must be dense. Safe to call from several
-    threads at once: each thread gets its own work arrays (the generated code keeps no other
-    state).
+    >>> import numpy as np
+    >>> from symse3 import se3
+    >>> f = batch(se3.exp.function())
+    >>> xi = np.array([[0, 0, 1.0, 1, 0, 0], [0, 0, 2.0, 0, 1, 0]])
+    >>> (pose,) = f.evaluate(2, [xi], [6])   # 16 nonzeros per item, column-major
+    >>> np.allclose(pose[1].reshape(4, 4).T, se3.exp(xi[1]))
+    True
     """
-
-    def __init__(self, library, function: ca.Function):
-        self.function = function
-        name = function.name()
-        for sp in [function.sparsity_in(i) for i in range(function.n_in())] + \
-                [function.sparsity_out(i) for i in range(function.n_out())]:
-            if not sp.is_dense():
-                raise ValueError(f"{name}: CFunction needs dense inputs and outputs")
-        self._dll = ctypes.CDLL(str(library))
-        int_size = getattr(self._dll, f"{name}_casadi_int_size", None)
-        if int_size is not None and int_size() != ctypes.sizeof(ctypes.c_longlong):
-            raise RuntimeError(f"{name}: unexpected casadi_int size {int_size()}")
-        sizes = [ctypes.c_longlong() for _ in range(4)]
-        getattr(self._dll, f"{name}_work")(*[ctypes.byref(v) for v in sizes])
-        self._sizes = [max(v.value, 1) for v in sizes]
-        self._entry = getattr(self._dll, name)
-        self._entry.restype = ctypes.c_int
-        self._work = PerThread(self._allocate)
-
-    def _allocate(self):
-        """This thread's pointer arrays and integer and real work arrays."""
-        n_arg, n_res, n_iw, n_w = self._sizes
-        iw, w = np.zeros(n_iw, dtype=np.int64), np.zeros(n_w)
-        return ((ctypes.c_void_p * n_arg)(), (ctypes.c_void_p * n_res)(), iw, w,
-                iw.ctypes.data_as(ctypes.c_void_p), w.ctypes.data_as(ctypes.c_void_p))
-
-    def __call__(self, *args) -> list[np.ndarray]:
-        f = self.function
-        if len(args) != f.n_in():
-            raise TypeError(f"{f.name()}: expected {f.n_in()} inputs, got {len(args)}")
-        arg, res, _, _, iw, w = self._work.get()
-        ins = []
-        for i, a in enumerate(args):
-            x = np.asarray(a, dtype=np.float64)
-            if x.size != f.numel_in(i):
-                raise ValueError(f"{f.name()}: input {f.name_in(i)} needs {f.numel_in(i)} "
-                                 f"numbers {f.size_in(i)}, got shape {x.shape}")
-            ins.append(np.asfortranarray(x.reshape(f.size_in(i), order="F")))
-            arg[i] = ins[-1].ctypes.data
-        outs = [np.zeros(f.size_out(i), order="F") for i in range(f.n_out())]
-        for i, o in enumerate(outs):
-            res[i] = o.ctypes.data
-        status = self._entry(arg, res, iw, w, 0)
-        if status != 0:
-            raise RuntimeError(f"{f.name()}: the generated code returned {status}")
-        return outs
+    lib = build([function], name or function.name(), directory, native, batch=True)
+    return BatchFunction(lib.library, function)
 
 
 _HARNESS = r"""
@@ -487,9 +341,9 @@ def time_c(function: ca.Function, inputs, inner: int = 1, repeats: int = 21,
     exe = lib.c_file.with_name(f"time_{function.name()}")
     text = _HARNESS % {"header": lib.header.name, "f": function.name()}
     if not harness.exists() or harness.read_text() != text:
-        _write_atomic(harness, text.encode())
+        _cache.write_atomic(harness, text.encode())
     if not exe.exists() or exe.stat().st_mtime < harness.stat().st_mtime:
-        staged = _staging(exe)
+        staged = _cache.staging(exe)
         cc = find_compiler()
         flags = [f for f in compile_flags(cc) if f not in ("-fPIC", "-shared")]
         cmd = [cc, *flags, str(harness), str(lib.c_file), "-o", str(staged), "-lm"]

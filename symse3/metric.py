@@ -26,7 +26,7 @@ import casadi as ca
 import numpy as np
 
 from symse3 import se3, so3
-from symse3._dual import check_numeric, check_symbolic, dual, is_symbolic
+from symse3._dual import check_numeric, check_symbolic, dual, is_symbolic, spec
 
 __all__ = ["Metric", "structure_constants", "double_geodesic", "ad_invariant", "rigid_body"]
 
@@ -67,6 +67,55 @@ def _structure_of(M: np.ndarray) -> str | None:
     return None
 
 
+# -- expression builders: M and its inverse are arguments, so that the numeric front door of
+# every metric is one compiled function (symbolic calls fold the numbers in as constants)
+
+def _inner(M, Minv, X, Y):
+    return ca.dot(X, M @ Y)
+
+
+def _energy(M, Minv, X):
+    return 0.5 * ca.dot(X, M @ X)
+
+
+def _connection(M, Minv, X, Y):
+    return 0.5 * (se3.ad(X) @ Y - Minv @ (se3.coad(X) @ (M @ Y) + se3.coad(Y) @ (M @ X)))
+
+
+def _euler_poincare(M, Minv, X, f):
+    return Minv @ (se3.coad(X) @ (M @ X) + f)
+
+
+def _covariant_acceleration(M, Minv, X, Xdot):
+    return Xdot + _connection(M, Minv, X, X)
+
+
+def _covariant_derivative(M, Minv, X, Y, Ydot):
+    return Ydot + _connection(M, Minv, X, Y)
+
+
+def _curvature(M, Minv, X, Y, Z):
+    def nabla(A, B):
+        return _connection(M, Minv, A, B)
+
+    return nabla(X, nabla(Y, Z)) - nabla(Y, nabla(X, Z)) - nabla(se3.ad(X) @ Y, Z)
+
+
+def _momentum(M, Minv, g, X):
+    # Ad_g^-T M X = Ad*_{g^-1} M X (eq. 11): the spatial momentum (Noether).
+    return se3.Ad(se3.inv(g)).T @ (M @ X)
+
+
+_MM = ("mat6", "mat6")
+_KINDS = {"inner": (*_MM, "vec6", "vec6"), "energy": (*_MM, "vec6"),
+          "connection": (*_MM, "vec6", "vec6"), "euler_poincare": (*_MM, "vec6", "vec6"),
+          "covariant_acceleration": (*_MM, "vec6", "vec6"),
+          "covariant_derivative": (*_MM, "vec6", "vec6", "vec6"),
+          "curvature": (*_MM, "vec6", "vec6", "vec6"), "momentum": (*_MM, "pose", "vec6")}
+_DUALS = {name: dual(*kinds, name=f"metric_{name}")(globals()[f"_{name}"])
+          for name, kinds in _KINDS.items()}
+
+
 class Metric:
     """Constant left-invariant metric ``<X, Y> = X^T M Y`` on se(3) (eq. 4).
 
@@ -100,65 +149,39 @@ class Metric:
         eig = np.linalg.eigvalsh(self.M)
         self.is_positive_definite = bool(eig[0] > 0)
         self.structure = _structure_of(self.M)
-        self._fns = self._build_duals()
+        self._functions: dict[str, ca.Function] = {}
         self._integrators = {}
 
     def __repr__(self):
         return f"Metric(structure={self.structure!r}, M=\n{self.M!r})"
 
-    # -- expression builders (CasADi expressions in, expressions out) -------------------------
-
-    def _build_duals(self) -> dict:
-        M, Minv = ca.DM(self.M), ca.DM(self.Minv)
-
-        def inner(X, Y):
-            return ca.dot(X, M @ Y)
-
-        def energy(X):
-            return 0.5 * ca.dot(X, M @ X)
-
-        def connection(X, Y):
-            return 0.5 * (se3.ad(X) @ Y - Minv @ (se3.coad(X) @ (M @ Y) + se3.coad(Y) @ (M @ X)))
-
-        def euler_poincare(X, f):
-            return Minv @ (se3.coad(X) @ (M @ X) + f)
-
-        def covariant_acceleration(X, Xdot):
-            return Xdot + connection(X, X)
-
-        def covariant_derivative(X, Y, Ydot):
-            return Ydot + connection(X, Y)
-
-        def curvature(X, Y, Z):
-            return (connection(X, connection(Y, Z)) - connection(Y, connection(X, Z))
-                    - connection(se3.ad(X) @ Y, Z))
-
-        def momentum(g, X):
-            # Ad_g^-T M X = Ad*_{g^-1} M X (eq. 11): the spatial momentum (Noether).
-            return se3.Ad(se3.inv(g)).T @ (M @ X)
-
-        kinds = {"inner": ("vec6", "vec6"), "energy": ("vec6",),
-                 "connection": ("vec6", "vec6"), "euler_poincare": ("vec6", "vec6"),
-                 "covariant_acceleration": ("vec6", "vec6"),
-                 "covariant_derivative": ("vec6", "vec6", "vec6"),
-                 "curvature": ("vec6", "vec6", "vec6"), "momentum": ("pose", "vec6")}
-        builders = locals()
-        return {n: dual(*k, name=f"metric_{n}")(builders[n]) for n, k in kinds.items()}
-
     def function(self, name: str) -> ca.Function:
-        """The cached casadi.Function behind a method (``"connection"``, ``"curvature"``,
-        ``"euler_poincare"``, ...), for derivatives, ``map`` or code generation."""
-        return self._fns[name].function()
+        """The casadi.Function of a method (``"connection"``, ``"curvature"``,
+        ``"euler_poincare"``, ...) with this M folded in, built once, for derivatives, ``map``
+        or code generation: ``metric_<name>(*arguments of the method)``."""
+        f = self._functions.get(name)
+        if f is None:
+            if name not in _KINDS:
+                raise ValueError(f"unknown function {name!r}; available: {', '.join(_KINDS)}")
+            kinds = _KINDS[name][2:]
+            builder = _DUALS[name].builder
+            syms = [ca.SX.sym(f"a{i}", *spec(k)[0]) for i, k in enumerate(kinds)]
+            f = self._functions[name] = ca.Function(
+                f"metric_{name}", syms, [builder(ca.DM(self.M), ca.DM(self.Minv), *syms)])
+        return f
+
+    def _call(self, name: str, *args):
+        return _DUALS[name](self.M, self.Minv, *args)
 
     # -- public API ---------------------------------------------------------------------------
 
     def inner(self, X, Y):
         """``<X, Y> = X^T M Y`` (eq. 4)."""
-        return self._fns["inner"](X, Y)
+        return self._call("inner", X, Y)
 
     def energy(self, X):
         """Kinetic energy ``1/2 X^T M X`` of the body twist X (eq. 4)."""
-        return self._fns["energy"](X)
+        return self._call("energy", X)
 
     def connection(self, X, Y):
         """Levi-Civita connection ``nabla_X Y`` on left-invariant fields (Prop. 1, eq. 10):
@@ -167,7 +190,7 @@ class Metric:
         >>> double_geodesic().connection([0, 0, 1, 0, 0, 0], [0, 0, 0, 1, 0, 0])
         array([0., 0., 0., 0., 1., 0.])
         """
-        return self._fns["connection"](X, Y)
+        return self._call("connection", X, Y)
 
     def christoffel(self) -> np.ndarray:
         """``G[i, j, k] = Gamma_ij^k`` with ``nabla_{A_i} A_j = Gamma_ij^k A_k`` (eq. 8), from
@@ -187,24 +210,24 @@ class Metric:
         """
         if f is None:
             f = ca.DM.zeros(6) if is_symbolic(X) else np.zeros(6)
-        return self._fns["euler_poincare"](X, f)
+        return self._call("euler_poincare", X, f)
 
     def covariant_acceleration(self, X, Xdot):
         """``Xdot + nabla_X X``: the body representative of ``nabla_gdot gdot`` along a curve with
         body twist X(t) (Appendix, eq. A2); zero exactly on geodesics."""
-        return self._fns["covariant_acceleration"](X, Xdot)
+        return self._call("covariant_acceleration", X, Xdot)
 
     def covariant_derivative(self, X, Y, Ydot):
         """``Ydot + nabla_X Y``: the body representative of ``nabla_gdot (g Y(t))`` along a curve g
         with body twist X (eq. 8 with time-dependent coefficients, as in the proof of Prop. 2)."""
-        return self._fns["covariant_derivative"](X, Y, Ydot)
+        return self._call("covariant_derivative", X, Y, Ydot)
 
     def curvature(self, X, Y, Z):
         """Riemann curvature ``R(X, Y) Z = nabla_X nabla_Y Z - nabla_Y nabla_X Z - nabla_[X,Y] Z``
         of left-invariant fields (the R of Theorem 1). With this sign the sectional curvature is
         ``K(X, Y) = <R(X, Y) Y, X> / (<X, X><Y, Y> - <X, Y>^2)`` (see :meth:`sectional_curvature`).
         """
-        return self._fns["curvature"](X, Y, Z)
+        return self._call("curvature", X, Y, Z)
 
     def sectional_curvature(self, X, Y):
         """``K(X, Y) = <R(X, Y) Y, X> / (<X, X> <Y, Y> - <X, Y>^2)`` of the plane span(X, Y)."""
@@ -217,7 +240,7 @@ class Metric:
     def momentum(self, g, X):
         """Spatial momentum ``Ad_g^-T M X = Ad*_{g^-1} (M X)`` (eq. 11): constant along geodesics
         (Noether's theorem for the left-invariant metric), ``d/dt = Ad_g^-T f`` in general."""
-        return self._fns["momentum"](g, X)
+        return self._call("momentum", g, X)
 
     # -- geodesics ----------------------------------------------------------------------------
 
@@ -302,9 +325,9 @@ class Metric:
         if integrator is None:
             step = self._integrators.get("step")
             if step is None:
-                ep = self._fns["euler_poincare"].builder    # the expression of Prop. 2
+                M, Minv = ca.DM(self.M), ca.DM(self.Minv)  # the expression of Prop. 2
                 step = self._integrators["step"] = self._rkmk4_step_builder(
-                    lambda Y: ep(Y, ca.DM.zeros(6)))
+                    lambda Y: _euler_poincare(M, Minv, Y, ca.DM.zeros(6)))
             if len(self._integrators) > 32:    # bound the cache (keep the step)
                 self._integrators = {k: v for k, v in self._integrators.items()
                                      if isinstance(k, str)}

@@ -173,9 +173,10 @@ def right_jacobian(xi):
     return ca.vertcat(ca.horzcat(Jr, ca.DM.zeros(3, 3)), ca.horzcat(_q_matrix(-omega, -v), Jr))
 
 
-@dual("twist")
+@dual("twist", singular=so3.SINGULAR_INVERSE)
 def right_jacobian_inv(xi):
-    """``J_r(xi)^-1 = [[Ji, 0], [-Ji Q Ji, Ji]]`` with ``Ji = so3.right_jacobian_inv(omega)``.
+    """``J_r(xi)^-1 = [[Ji, 0], [-Ji Q Ji, Ji]]`` with ``Ji = so3.right_jacobian_inv(omega)``
+    (singular at |omega| = 2 pi k, k >= 1: ValueError within ``so3.SINGULAR_BAND`` of it).
 
     The derivative of the logarithm of eq. (24) and of the De Casteljau legs (Section 3.2).
 

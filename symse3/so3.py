@@ -14,7 +14,7 @@ import casadi as ca
 import numpy as np
 
 from symse3._dual import check_numeric, dual
-from symse3._series import blend, coefficients, horner, quadrant_angle
+from symse3._series import _TWO_PI_HI, _TWO_PI_LO, blend, coefficients, horner, quadrant_angle
 
 __all__ = ["hat", "vee", "exp", "log", "right_jacobian", "right_jacobian_inv", "left_jacobian",
            "left_jacobian_inv", "project", "angle"]
@@ -169,11 +169,33 @@ def right_jacobian(omega):
     return ca.DM.eye(3) - B * W + C * (W @ W)
 
 
-@dual("rotvec")
+#: Relative distance of |omega| to 2 pi k (k >= 1) within which the inverse Jacobians are
+#: refused: their entries grow like 2 pi k / |theta - 2 pi k|, and rounding of theta costs
+#: eps theta / |theta - 2 pi k| of relative accuracy (below 1e-8 outside this band).
+SINGULAR_BAND = 1e-7
+_SINGULAR_REASON = (f"|omega| is within {SINGULAR_BAND:g} |omega| of 2 pi k (k >= 1), where the "
+                    "inverse Jacobian is singular (J_r has rank 1 there)")
+
+
+def _near_singular_angle(omega):
+    """1 where |omega| is within SINGULAR_BAND |omega| of 2 pi k, k >= 1 (the singularities of
+    J_r^-1 and J_l^-1); the distance is taken with the two-part 2 pi of the exponentials."""
+    th = ca.norm_2(omega[:3])
+    k = ca.floor(th * (1 / (2 * np.pi)) + 0.5)
+    distance = ca.fabs((th - k * _TWO_PI_HI) - k * _TWO_PI_LO)
+    return ca.logic_and(k >= 1, distance <= SINGULAR_BAND * th)
+
+
+#: ``singular=`` of the inverse Jacobians (symse3._dual.dual).
+SINGULAR_INVERSE = (_near_singular_angle, _SINGULAR_REASON)
+
+
+@dual("rotvec", singular=SINGULAR_INVERSE)
 def right_jacobian_inv(omega):
     """``J_r(omega)^-1 = I + omega^/2 + D omega^2``, D = 1/theta^2 - cot(theta/2)/(2 theta).
 
-    Finite for |omega| < 2 pi (in particular at pi).
+    Finite for |omega| < 2 pi (in particular at pi). Singular at |omega| = 2 pi k (k >= 1):
+    numbers within ``SINGULAR_BAND`` (1e-7) relative of it give ValueError.
 
     >>> np.allclose(right_jacobian_inv([0.1, 2.0, -1.0]) @ right_jacobian([0.1, 2.0, -1.0]),
     ...             np.eye(3))
@@ -199,9 +221,10 @@ def left_jacobian(omega):
     return ca.DM.eye(3) + B * W + C * (W @ W)
 
 
-@dual("rotvec")
+@dual("rotvec", singular=SINGULAR_INVERSE)
 def left_jacobian_inv(omega):
-    """``J_l(omega)^-1 = I - omega^/2 + D omega^2``."""
+    """``J_l(omega)^-1 = I - omega^/2 + D omega^2`` (singular where :func:`right_jacobian_inv`
+    is)."""
     W = _skew(omega)
     t = ca.dot(omega, omega)
     (D,) = coefficients(t, "D")

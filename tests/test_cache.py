@@ -16,14 +16,14 @@ from pathlib import Path
 
 import pytest
 
-from symse3 import codegen, se3
+from symse3 import _cache, codegen, se3
 
 #: A child process: build se3.log's C in the cache, evaluate it, print the library's path.
 CHILD = textwrap.dedent("""
     import warnings
     warnings.simplefilter("always")
     import numpy as np
-    from symse3 import codegen, se3
+    from symse3 import _cache, codegen, se3
     f = se3.log.function()
     lib = codegen.build([f], "cache_child")
     g = se3.exp([0.3, -0.2, 0.1, 1.0, 2.0, 3.0])
@@ -78,7 +78,7 @@ def test_library_that_does_not_load_is_rebuilt(tmp_path, built):
     subprocess.run([codegen.find_compiler(), "-c", "-x", "c", "-", "-o", str(obj)],
                    input="int f(void) { return 1; }\n", text=True, check=True)
     os.replace(obj, built)
-    built.with_name(built.name + ".sha256").write_text(codegen._digest(built))
+    built.with_name(built.name + ".sha256").write_text(_cache.digest(built))
     healed = _child(tmp_path)
     assert healed.returncode == 0, healed.stderr
     (line,) = _warnings(healed.stderr)
@@ -117,12 +117,12 @@ def test_temporaries_of_interrupted_builds_are_removed(tmp_path):
     child.wait()
     (left,) = list(cache.rglob("*.tmp"))  # the interrupted build's output
     host = socket.gethostname()
-    live = left.with_name(f"other.so.{host}.{os.getpid()}.1{codegen._TMP}")
+    live = left.with_name(f"other.so.{host}.{os.getpid()}.1{_cache.TMP}")
     live.write_text("a build in progress")
-    old_remote = left.with_name(f"other.so.elsewhere.1.1{codegen._TMP}")
+    old_remote = left.with_name(f"other.so.elsewhere.1.1{_cache.TMP}")
     old_remote.write_text("from a crashed node")
-    os.utime(old_remote, (time.time() - 2 * codegen._STALE_SECONDS,) * 2)
-    new_remote = left.with_name(f"new.so.elsewhere.1.1{codegen._TMP}")
+    os.utime(old_remote, (time.time() - 2 * _cache.STALE_SECONDS,) * 2)
+    new_remote = left.with_name(f"new.so.elsewhere.1.1{_cache.TMP}")
     new_remote.write_text("maybe still compiling")
     healed = _child(cache)
     assert healed.returncode == 0, healed.stderr

@@ -301,7 +301,7 @@ def _pose_with(**change):
 
 @pytest.mark.parametrize("fun, arg, expected", [
     (se3.exp, np.zeros(5), "twist \\(omega, v\\) of shape \\(6,\\)"),
-    (se3.exp, np.zeros((6, 6)), "twist"),
+    (se3.exp, np.zeros((6, 5)), "twist"),  # (6, 6) is a batch of six
     (se3.ad, np.zeros(3), "twist"),
     (se3.right_jacobian, [0.0] * 7, "twist"),
     (se3.log, np.eye(3), "4x4 homogeneous pose"),

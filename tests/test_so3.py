@@ -141,9 +141,11 @@ def test_symbolic_inputs_give_expressions_equal_to_numbers(sym):
 
 
 def test_vector_layouts_accepted():
+    """(3,), (3, 1), tuples and DM columns are one vector; (1, 3) is a batch of one."""
     w = [0.1, 0.2, 0.3]
-    for layout in (np.array(w), np.array([w]), np.array([w]).T, tuple(w), ca.DM(w)):
+    for layout in (np.array(w), np.array([w]).T, tuple(w), ca.DM(w)):
         np.testing.assert_array_equal(so3.exp(layout), so3.exp(w))
+    np.testing.assert_array_equal(so3.exp(np.array([w])), so3.exp(w)[None])
 
 
 # ---------------------------------------------------------------- bad input
@@ -151,7 +153,7 @@ def test_vector_layouts_accepted():
 
 @pytest.mark.parametrize("fun, arg, expected", [
     (so3.exp, np.zeros(4), "3-vector"),
-    (so3.exp, np.zeros((3, 3)), "3-vector"),
+    (so3.exp, np.zeros((3, 2)), "3-vector"),  # (3, 3) is a batch of three
     (so3.exp, 1.0, "3-vector"),
     (so3.hat, np.zeros(2), "3-vector"),
     (so3.right_jacobian, np.zeros((1, 4)), "3-vector"),

@@ -10,6 +10,7 @@ inputs, built once per robot (``robot.function(name)``); the methods call it wit
 from __future__ import annotations
 
 import dataclasses
+import functools
 import re
 from pathlib import Path
 
@@ -60,6 +61,12 @@ def _armature(armature, names, locked) -> np.ndarray | None:
     return [armature.get(name, 0.0) for name in names]
 
 _MATRICES = ("fk", "jacobian", "mass_matrix")
+
+
+@functools.lru_cache(maxsize=64)
+def _mapped(f: ca.Function, n: int) -> ca.Function:
+    """``f.map(n)``, kept for the batch sizes used most recently."""
+    return f.map(n)
 
 
 class Robot:
@@ -172,12 +179,54 @@ class Robot:
         if is_symbolic(*args):
             checked = [self._check_symbolic(a, n) for a, n in zip(args, inputs, strict=True)]
             return f(*checked)
-        out = f(*[self._check_numeric(a, n) for a, n in zip(args, inputs, strict=True)])
-        # matrices keep their shape (a 6 x 1 Jacobian of one joint); vectors are flat
-        out = np.array(out, dtype=float) if name in _MATRICES else to_numpy(out)
+        return self._evaluate(name, f, [self._check_batch(a, n) for a, n in zip(args, inputs,
+                                                                                 strict=True)])
+
+    def _evaluate(self, name: str, f: ca.Function, items):
+        """f on checked numeric arguments ``(array, leading shape or None)``: one call for a
+        single value, one call of ``f.map(n)`` (CasADi's virtual machine, the same code per
+        item, so bit for bit the single calls) for a batch of n, leading shapes broadcast."""
+        leads = [lead for _, lead in items if lead is not None]
+        if not leads:
+            out = f(*[a.reshape(self.nq) for a, _ in items])
+            # matrices keep their shape (a 6 x 1 Jacobian of one joint); vectors are flat
+            out = np.array(out, dtype=float) if name in _MATRICES else to_numpy(out)
+        else:
+            shape = np.broadcast_shapes(*leads)
+            n = int(np.prod(shape))
+            cols = [np.broadcast_to(a if lead is not None else a.reshape(self.nq),
+                                    (*shape, self.nq)).reshape(n, self.nq).T for a, lead in items]
+            res = np.array(_mapped(f, n)(*cols), dtype=float)  # (rows, n * cols), side by side
+            rows, width = f.size_out(0)
+            out = res.reshape(rows, n, width).transpose(1, 0, 2)
+            if name not in _MATRICES:
+                out = out[:, :, 0] if rows > 1 else out[:, 0, 0]
+            out = out.reshape(*shape, *out.shape[1:])
         if not np.all(np.isfinite(out)):
             raise ValueError(f"{name}: the result is not finite (singular articulated inertia?)")
         return out
+
+    def _check_batch(self, x, name):
+        """``(array, leading shape)`` of joint vectors: (nq,) or (nq, 1) is one (None), and
+        (..., nq) a batch with that leading shape. ValueError for other shapes or non-finite
+        numbers."""
+        try:
+            a = np.asarray(x.full() if isinstance(x, ca.DM) else x, dtype=float)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"{name}: expected {self.nq} numbers, got {type(x).__name__}") from err
+        if a.shape in ((self.nq,), (self.nq, 1)):
+            lead = None
+        elif a.ndim >= 2 and a.shape[-1] == self.nq:
+            lead = a.shape[:-1]
+        else:
+            raise ValueError(f"{name}: expected a vector of {self.nq} joint values (or an array "
+                             f"(..., {self.nq}) of them), got shape {a.shape}")
+        if not np.isfinite(a.sum()):
+            bad = np.argwhere(~np.isfinite(a.reshape(-1, self.nq)).all(axis=1))[0, 0]
+            raise ValueError(f"{name}: expected finite numbers, got "
+                             f"{a.reshape(-1, self.nq)[bad].tolist()}"
+                             + (f" at row {bad} of the batch" if lead else ""))
+        return a, lead
 
     def _check_symbolic(self, x, name):
         if not isinstance(x, (ca.SX, ca.MX)):
@@ -225,7 +274,7 @@ class Robot:
         f = self.frame_function(frame)
         if is_symbolic(q):
             return f(self._check_symbolic(q, "q"))
-        return to_numpy(f(self._check_numeric(q, "q")))
+        return self._evaluate("fk", f, [self._check_batch(q, "q")])
 
     def frame_function(self, frame: str) -> ca.Function:
         """The ``casadi.Function`` q -> 4x4 pose of a frame of the model, built once."""

@@ -1,0 +1,194 @@
+"""Generated C called from Python through ctypes, with numpy buffers and no conversions.
+
+``casadi.external`` converts every input and output to ``casadi.DM`` (20-30 us per call, and for
+the tables of a long simulation more than the simulation itself). Here float64 numpy arrays are
+handed to the generated code directly:
+
+* :class:`CFunction`: one call of a function, ``f(*inputs) -> [outputs]`` (column-major);
+* :class:`BatchFunction`: n evaluations in one call of the ``<f>_batch`` loop that
+  ``symse3.codegen.build(..., batch=True)`` appends to the generated C (any n; an input of
+  stride 0 is shared by every item, which is how a single argument broadcasts against a batch).
+
+Both are safe to call from several threads at once: each thread gets its own work arrays (the
+generated code keeps no other state, docs/concurrency.md).
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+import casadi as ca
+import numpy as np
+
+from symse3._threads import PerThread
+
+__all__ = ["CFunction", "BatchFunction", "batch_source"]
+
+
+def _dense(function: ca.Function, what: str) -> None:
+    for sp in [function.sparsity_in(i) for i in range(function.n_in())] + \
+            [function.sparsity_out(i) for i in range(function.n_out())]:
+        if not sp.is_dense():
+            raise ValueError(f"{function.name()}: {what} needs dense inputs and outputs")
+
+
+def _work_sizes(dll, name: str) -> list[int]:
+    """(n_arg, n_res, n_iw, n_w) of a generated function, at least 1 each."""
+    int_size = getattr(dll, f"{name}_casadi_int_size", None)
+    if int_size is not None and int_size() != ctypes.sizeof(ctypes.c_longlong):
+        raise RuntimeError(f"{name}: unexpected casadi_int size {int_size()}")
+    sizes = [ctypes.c_longlong() for _ in range(4)]
+    getattr(dll, f"{name}_work")(*[ctypes.byref(v) for v in sizes])
+    return [max(v.value, 1) for v in sizes]
+
+
+class CFunction:
+    """A compiled ``casadi.Function`` of a :func:`symse3.codegen.build` library, called
+    through ctypes with numpy buffers: ``f(*inputs) -> [outputs]`` (dense, float64,
+    column-major). Thread-safe (per-thread work arrays)."""
+
+    def __init__(self, library, function: ca.Function):
+        self.function = function
+        name = function.name()
+        _dense(function, "CFunction")
+        self._dll = ctypes.CDLL(str(library))
+        self._sizes = _work_sizes(self._dll, name)
+        self._entry = getattr(self._dll, name)
+        self._entry.restype = ctypes.c_int
+        self._work = PerThread(self._allocate)
+
+    def _allocate(self):
+        """This thread's pointer arrays and integer and real work arrays."""
+        n_arg, n_res, n_iw, n_w = self._sizes
+        iw, w = np.zeros(n_iw, dtype=np.int64), np.zeros(n_w)
+        return ((ctypes.c_void_p * n_arg)(), (ctypes.c_void_p * n_res)(), iw, w,
+                iw.ctypes.data_as(ctypes.c_void_p), w.ctypes.data_as(ctypes.c_void_p))
+
+    def __call__(self, *args) -> list[np.ndarray]:
+        f = self.function
+        if len(args) != f.n_in():
+            raise TypeError(f"{f.name()}: expected {f.n_in()} inputs, got {len(args)}")
+        arg, res, _, _, iw, w = self._work.get()
+        ins = []
+        for i, a in enumerate(args):
+            x = np.asarray(a, dtype=np.float64)
+            if x.size != f.numel_in(i):
+                raise ValueError(f"{f.name()}: input {f.name_in(i)} needs {f.numel_in(i)} "
+                                 f"numbers {f.size_in(i)}, got shape {x.shape}")
+            ins.append(np.asfortranarray(x.reshape(f.size_in(i), order="F")))
+            arg[i] = ins[-1].ctypes.data
+        outs = [np.zeros(f.size_out(i), order="F") for i in range(f.n_out())]
+        for i, o in enumerate(outs):
+            res[i] = o.ctypes.data
+        status = self._entry(arg, res, iw, w, 0)
+        if status != 0:
+            raise RuntimeError(f"{f.name()}: the generated code returned {status}")
+        return outs
+
+
+_BATCH = r"""
+/* symse3: n evaluations of %(f)s. Input i of item k is arg[i] + k * arg_stride[i] (stride 0:
+   one input shared by every item), output j is res[j] + k * res_stride[j]. Returns 0, or k + 1
+   if the evaluation of item k failed. */
+CASADI_SYMBOL_EXPORT casadi_int %(f)s_batch(casadi_int n, const casadi_real** arg,
+    const casadi_int* arg_stride, casadi_real** res, const casadi_int* res_stride,
+    casadi_int* iw, casadi_real* w) {
+  const casadi_real* a[%(sz_arg)d];
+  casadi_real* r[%(sz_res)d];
+  casadi_int i, k;
+  for (k = 0; k < n; ++k) {
+    for (i = 0; i < %(n_in)d; ++i) a[i] = arg[i] + k * arg_stride[i];
+    for (i = 0; i < %(n_out)d; ++i) r[i] = res[i] + k * res_stride[i];
+    if (%(f)s(a, r, iw, w, 0)) return k + 1;
+  }
+  return 0;
+}
+"""
+
+
+def batch_source(function: ca.Function) -> str:
+    """The C of ``<f>_batch`` (:class:`BatchFunction`), appended to the generated C of f."""
+    return _BATCH % {"f": function.name(), "n_in": function.n_in(), "n_out": function.n_out(),
+                     "sz_arg": max(function.sz_arg(), 1), "sz_res": max(function.sz_res(), 1)}
+
+
+class BatchFunction:
+    """n evaluations of a compiled ``casadi.Function`` in one C call (``<f>_batch``).
+
+    ``evaluate(n, inputs, strides)``: ``inputs[i]`` a C-contiguous float64 array holding item k's
+    values of input i (its nonzeros, column-major) at offset ``k * strides[i]`` (0: the same for
+    every item); returns the outputs as arrays of shape (n, nnz_j). Built by
+    :func:`symse3.codegen.batch`. Thread-safe (per-thread work arrays).
+    """
+
+    def __init__(self, library, function: ca.Function):
+        self.function = function
+        name = function.name()
+        _dense(function, "BatchFunction")
+        self._dll = ctypes.CDLL(str(library))
+        self._sizes = _work_sizes(self._dll, name)
+        self._entry = getattr(self._dll, f"{name}_batch")
+        self._entry.restype = ctypes.c_longlong
+        self._entry.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 6
+        self.n_in, self.n_out = function.n_in(), function.n_out()
+        self.nnz_out = [function.nnz_out(j) for j in range(self.n_out)]
+        self._work = PerThread(self._allocate)
+        self._single = PerThread(self._allocate_single)
+
+    def _allocate(self):
+        _, _, n_iw, n_w = self._sizes
+        arg = (ctypes.c_void_p * max(self.n_in, 1))()
+        res = (ctypes.c_void_p * max(self.n_out, 1))()
+        arg_stride = np.zeros(max(self.n_in, 1), dtype=np.int64)
+        res_stride = np.array(self.nnz_out or [0], dtype=np.int64)
+        iw, w = np.zeros(n_iw, dtype=np.int64), np.zeros(n_w)
+        pointers = [ctypes.addressof(arg), arg_stride.ctypes.data, ctypes.addressof(res),
+                    res_stride.ctypes.data, iw.ctypes.data, w.ctypes.data]
+        return arg, arg_stride, res, (arg_stride, res_stride, iw, w), pointers
+
+    def _allocate_single(self):
+        """Staging arrays whose addresses are set once: for one item, copying the values in and
+        out costs less than handing over the addresses of new arrays (0.3 us vs 1.5 us each)."""
+        f = self.function
+        ins = [np.zeros(max(f.nnz_in(i), 1)) for i in range(self.n_in)]
+        outs = [np.zeros(max(m, 1)) for m in self.nnz_out]
+        arg = (ctypes.c_void_p * max(self.n_in, 1))(*[x.ctypes.data for x in ins])
+        res = (ctypes.c_void_p * max(self.n_out, 1))(*[o.ctypes.data for o in outs])
+        strides = np.zeros(max(self.n_in, 1), dtype=np.int64)
+        iw, w = np.zeros(self._sizes[2], dtype=np.int64), np.zeros(self._sizes[3])
+        # the call's arguments as ctypes objects, made once: ctypes then converts nothing
+        args = [ctypes.c_longlong(1)] + [ctypes.c_void_p(p) for p in (
+            ctypes.addressof(arg), strides.ctypes.data, ctypes.addressof(res),
+            strides.ctypes.data, iw.ctypes.data, w.ctypes.data)]
+        entry = self._dll[f"{self.function.name()}_batch"]  # a pointer without argtypes
+        entry.restype = ctypes.c_longlong
+        return ins, outs, (arg, res, strides, iw, w), entry, args
+
+    def call1(self, inputs) -> list[np.ndarray]:
+        """The outputs (flat copies) of one item; ``inputs`` arrays of its nonzeros (any shape
+        with that many entries in order)."""
+        ins, outs, _, entry, args = self._single.get()
+        for buf, x in zip(ins, inputs, strict=True):
+            buf[...] = x.reshape(-1)
+        failed = entry(*args)
+        if failed:
+            raise RuntimeError(f"{self.function.name()}: the generated code failed")
+        return [o.copy() for o in outs]
+
+    def evaluate(self, n: int, inputs, strides, outputs=None) -> list[np.ndarray]:
+        """Outputs (n, nnz_j) of n items; ``outputs`` may be preallocated C-contiguous arrays of
+        that size. Raises RuntimeError if the generated code reports a failure."""
+        arg, arg_stride, res, _, pointers = self._work.get()
+        inputs = [np.ascontiguousarray(x, dtype=np.float64) for x in inputs]  # alive until done
+        for i, (x, stride) in enumerate(zip(inputs, strides, strict=True)):
+            arg[i] = x.ctypes.data
+            arg_stride[i] = stride
+        if outputs is None:
+            outputs = [np.empty((n, m)) for m in self.nnz_out]
+        for j, o in enumerate(outputs):
+            res[j] = o.ctypes.data
+        failed = self._entry(n, *pointers)
+        if failed:
+            raise RuntimeError(f"{self.function.name()}: the generated code failed at item "
+                               f"{failed - 1}")
+        return outputs
