@@ -451,9 +451,10 @@ def test_bad_input_raises_value_error():
             pass
     assert not not_raised, f"no ValueError for cases {not_raised}"
     c = cj.cubic(g0, X0, gf, Xf, "screw", 2.0)
-    for bad_t in (-0.1, 2.1, np.nan, np.ones((2, 2))):
+    for bad_t in (-0.1, 2.1, np.nan, "x", np.array([[1.0, np.inf]])):
         with pytest.raises(ValueError):
             c.pose(bad_t)
+    assert c.pose(np.ones((2, 2))).shape == (2, 2, 4, 4)  # times of any shape: a batch
     for bad_dt in (0.0, -0.1, np.nan, "x"):
         with pytest.raises(ValueError):
             cj.sample_and_hold(c, bad_dt)
