@@ -412,7 +412,7 @@ def cubic(g0, X0, gf, Xf, structure: str, T=1.0) -> Curve:
     >>> c = cubic(np.eye(4), np.zeros(6), se3.exp([0, 0, 1, 1, 0, 0]), np.zeros(6), "screw", 2.0)
     >>> bool(np.allclose(c.pose(2.0), se3.exp([0, 0, 1, 1, 0, 0])))
     True
-    >>> c.twist(np.array([0.0, 1.0, 2.0])).round(6)[:, 2]
+    >>> c.twist(np.array([0.0, 1.0, 2.0])).round(6)[:, 2] + 0.0  # (+ 0.0: no -0.0)
     array([0.  , 0.75, 0.  ])
     """
     _check_structure(structure)

@@ -516,7 +516,8 @@ def test_numeric_and_symbolic_paths_agree(name, sym):
     symbolic = np.array(ca.Function("f", syms, [expr])(*args)).squeeze()
     numeric = np.asarray(fn(*args)).squeeze()
     assert np.allclose(symbolic, numeric, rtol=1e-14, atol=1e-14)
-    assert np.allclose(np.array(fn.function()(*args)).squeeze(), numeric, rtol=0, atol=0)
+    # the numeric front door runs generated C of the same expression (FMA: last bits differ)
+    assert np.allclose(np.array(fn.function()(*args)).squeeze(), numeric, rtol=1e-14, atol=1e-14)
 
 
 def test_wrench_is_feedforward_plus_feedback():

@@ -170,3 +170,26 @@ def test_derivatives_at_the_exact_half_turn_are_the_one_sided_limit():
             np.testing.assert_allclose(exact[0][:3].ravel(), np.pi * a, rtol=0, atol=1e-15)
             for x, y in zip(exact[1:], limit[1:], strict=True):
                 np.testing.assert_allclose(x, y, rtol=0, atol=1e-8)
+
+
+def test_log_near_a_half_turn_over_random_axes():
+    """What docs/conventions.md says of log(exp(s pi a)) with float pi: a principal logarithm,
+    +-pi a with the sign of the rounding of R's skew part, for either s."""
+    rng = np.random.default_rng(2024)
+    axes = rng.normal(size=(2000, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    signs = np.where(rng.uniform(size=(2000, 1)) < 0.5, -1.0, 1.0)
+    w = signs * np.pi * axes
+    R = so3.exp(w)
+    logs = so3.log(R)
+    np.testing.assert_allclose(np.linalg.norm(logs, axis=1), np.pi, rtol=0, atol=2e-15)
+    np.testing.assert_allclose(so3.exp(logs), R, rtol=0, atol=2e-15)
+    same = np.max(np.abs(logs - w), axis=1) <= 4e-15
+    flipped = np.max(np.abs(logs + w), axis=1) <= 4e-15
+    assert np.all(same | flipped)
+    # the sign is the skew part's (where that is not exactly zero)
+    skew = np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]],
+                    axis=1)
+    along = np.einsum("ij,ij->i", skew, logs)
+    assert np.all(along[np.any(skew != 0, axis=1)] >= 0)
+    assert 0.05 < flipped.mean() < 0.5  # the rounding decides, often against s
