@@ -67,7 +67,6 @@ nav:
       - Differential IK (Section 6.2.3): ik.md
       - Workspace control (Section 4): control.md
       - Closed-loop simulator (Section 6.3): simulator.md
-      - Figures 9-10 and the control study: study-control.md
       - Workspace vs joint control (Figures 9–10, study): study-control.md
   - Benchmarks: benchmarks.md
   - API reference:

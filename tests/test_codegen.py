@@ -5,7 +5,6 @@ from __future__ import annotations
 import multiprocessing
 import os
 import stat
-import time
 import zlib
 
 import casadi as ca
@@ -79,17 +78,12 @@ def fresh_cache(tmp_path, monkeypatch):
 
 def test_cache_hit_does_not_recompile(fresh_cache):
     f = so3.exp.function()
-    t0 = time.perf_counter()
     first = codegen.build([f], "cached")
-    t_first = time.perf_counter() - t0
     mtime = first.library.stat().st_mtime_ns
     assert first.library.parent.parent == fresh_cache
-    t0 = time.perf_counter()
     second = codegen.build([f], "cached")
-    t_second = time.perf_counter() - t0
     assert second.library == first.library
-    assert second.library.stat().st_mtime_ns == mtime
-    assert t_second < 0.5 and t_second < t_first / 3, (t_first, t_second)
+    assert second.library.stat().st_mtime_ns == mtime  # not rebuilt: the same file, untouched
     np.testing.assert_allclose(second["so3_exp"]([0.1, 0.2, 0.3]).full(), so3.exp([0.1, 0.2, 0.3]))
     # a different function is a different cache entry
     other = codegen.build([so3.log.function()], "cached")
@@ -203,7 +197,8 @@ def test_build_rejects_bad_arguments():
         codegen.build(so3.exp.function(), "not-an-identifier")
 
 
-def test_time_c_measures_a_plausible_time(fresh_cache):
+def test_time_c_reports_a_time(fresh_cache):
+    """time_c compiles its harness and returns a positive, finite time (how fast: bench/)."""
     x = ca.DM([0.1, 0.2, 0.3])
     t = codegen.time_c(so3.exp.function(), [x], inner=1000, repeats=5)
-    assert 1e-10 < t < 1e-4
+    assert np.isfinite(t) and t > 0

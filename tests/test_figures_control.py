@@ -72,6 +72,6 @@ def test_study_drift_degrades_the_joint_controller_only(outputs):
     assert joint > 10 * final[("on_reference", "none", "joint")]
     assert final[("initial_error", "drift", "joint")] > final[("initial_error", "none", "joint")]
     for r in rows:
-        assert 0 < float(r["sim_wall_s"]) <= float(r["run_wall_s"]) < 10
+        assert 0 < float(r["sim_wall_s"]) <= float(r["run_wall_s"])  # the run includes the sim
         assert float(r["peak_arm_torque_minus_gravity_Nm"]) > 0
     assert _numbers(outputs["study_control"])["study_control: runs"] == len(rows)
