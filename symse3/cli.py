@@ -22,6 +22,8 @@ import sys
 import time
 from pathlib import Path
 
+from symse3 import __version__
+
 REPO = Path(__file__).resolve().parent.parent
 
 
@@ -213,6 +215,7 @@ def parser() -> argparse.ArgumentParser:
         epilog=_MAIN_EXAMPLES,
         formatter_class=raw,
     )
+    p.add_argument("--version", action="version", version=f"symse3 {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="{reproduce,bench,codegen}")
 
     r = sub.add_parser("reproduce", help="make every figure and study of the paper, and the report",

@@ -79,6 +79,15 @@ def test_help_is_complete_with_examples(command, tmp_path):
         assert word in text, word
 
 
+def test_version_is_the_package_version(tmp_path):
+    import symse3 as package
+
+    proc = symse3("--version", cwd=tmp_path)
+    assert proc.returncode == 0 and proc.stdout.strip() == f"symse3 {package.__version__}"
+    pyproject = (ROOT / "pyproject.toml").read_text()
+    assert 'version = { attr = "symse3.__version__" }' in pyproject  # one source of the version
+
+
 def test_no_command_is_a_usage_error(tmp_path):
     proc = symse3(cwd=tmp_path)
     assert proc.returncode == 2 and "usage: symse3" in proc.stderr
