@@ -74,7 +74,7 @@ nav:
       - symse3.se3: api/se3.md
       - symse3.metric: api/metric.md
       - symse3.casteljau: api/casteljau.md
-      - ocp: api/ocp.md
+      - symse3.ocp: api/ocp.md
       - symse3.robot: api/robot.md
       - symse3.ik: api/ik.md
       - symse3.control: api/control.md

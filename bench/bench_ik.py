@@ -34,8 +34,8 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from figures._robot_draw import INITIAL_Q, boundary_data
 from symse3 import casteljau, codegen, ik
+from symse3.figures._robot_draw import INITIAL_Q, boundary_data
 from symse3.robot import mobile_manipulator
 
 SAMPLES = 1000

@@ -8,7 +8,7 @@ Generic boundary data, N = 64, M_dg(1, 1), T = 1:
 * references a CasADi user would otherwise write, on the *same* NLP (same variables, same
   constraints, so the same optimum): ``nlpsol`` on the MX graph with CasADi's own derivatives,
   and the same with ``expand: True`` (SX), built once and reused too.
-* the study (``ocp.study``): time per case, serial and on all cores.
+* the study (``symse3.ocp.study``): time per case, serial and on all cores.
 
 Run: ``python bench/bench_ocp.py [--quick]``. Prints medians and ratios.
 """
@@ -23,8 +23,8 @@ import time
 import casadi as ca
 import numpy as np
 
-from ocp import solve_spline, spline, study
 from symse3 import metric, se3
+from symse3.ocp import solve_spline, spline, study
 
 N = 64
 

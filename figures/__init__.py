@@ -5,7 +5,7 @@ Each module here whose name starts with ``fig`` or ``study`` defines
     make(out: pathlib.Path, quick: bool = False) -> list[pathlib.Path]
 
 which writes its files (PNG and PDF for figures, CSV for tables) into ``out`` and returns their
-paths. ``python -m figures`` and ``symse3 reproduce`` run them all, in name order.
+paths. ``python -m symse3.figures`` and ``symse3 reproduce`` run them all, in name order.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""``python -m figures [--out OUT] [--only STEP ...]``: all figures, as ``symse3 reproduce``."""
+"""``python -m symse3.figures [--out OUT] [--only STEP ...]``: as ``symse3 reproduce``."""
 
 import sys
 

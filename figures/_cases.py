@@ -15,8 +15,8 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from figures._style import equal_3d, save, triad
 from symse3 import casteljau, se3, so3
+from symse3.figures._style import equal_3d, save, triad
 
 
 @dataclass(frozen=True)

@@ -17,8 +17,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.animation import FuncAnimation, PillowWriter
 
-from figures._style import equal_3d, save, triad
 from symse3 import casteljau, ik, se3, so3
+from symse3.figures._style import equal_3d, save, triad
 from symse3.robot import algorithms, mobile_manipulator, parameters
 
 #: Initial joints of Figure 6: base at the origin, upper arm raised 34 deg, elbow bent (forearm

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from figures._cases import ALIGNED, compare
+from symse3.figures._cases import ALIGNED, compare
 
 CAPTION = """
 Paper: the two De Casteljau curves in the special situation where the translation pf - p0 lies

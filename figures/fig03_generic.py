@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from figures._cases import GENERIC_SMALL, compare
+from symse3.figures._cases import GENERIC_SMALL, compare
 
 CAPTION = """
 Paper: the two De Casteljau curves in a generic case. Ours: generic positions and velocities

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from figures._cases import GENERIC_LARGE, compare
+from symse3.figures._cases import GENERIC_LARGE, compare
 
 CAPTION = """
 Paper: "the more consistent is the rotation component of the desired motion (with respect to

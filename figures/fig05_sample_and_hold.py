@@ -8,9 +8,9 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from figures._cases import SAMPLE_DT, SAMPLED
-from figures._style import equal_3d, save, triad
 from symse3 import casteljau
+from symse3.figures._cases import SAMPLE_DT, SAMPLED
+from symse3.figures._style import equal_3d, save, triad
 
 CAPTION = f"""
 Paper: the first-order sample and hold of a reference curve on the Lie group: at each sample

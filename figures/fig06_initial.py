@@ -8,9 +8,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import MaxNLocator
 
-from figures._robot_draw import INITIAL_Q, draw_robot, robot_points
-from figures._style import equal_3d, save, triad
 from symse3 import ik
+from symse3.figures._robot_draw import INITIAL_Q, draw_robot, robot_points
+from symse3.figures._style import equal_3d, save, triad
 from symse3.robot import mobile_manipulator
 
 CAPTION = f"""

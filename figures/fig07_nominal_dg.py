@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from figures._robot_draw import animate, nominal_figure
+from symse3.figures._robot_draw import animate, nominal_figure
 
 CAPTION = """
 Paper: the nominal motion of the whole robot (Puma 560 on the Nomad XR4000) along a De Casteljau

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from figures._robot_draw import nominal_figure
+from symse3.figures._robot_draw import nominal_figure
 
 CAPTION = """
 Paper: the nominal motion of the robot for the same boundary data as Figure 7 but with the

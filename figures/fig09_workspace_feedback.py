@@ -18,9 +18,9 @@ import casadi as ca
 import matplotlib.pyplot as plt
 import numpy as np
 
-from figures import _control_cases as cases
-from figures._style import equal_3d, save, triad
 from symse3 import control, se3
+from symse3.figures import _control_cases as cases
+from symse3.figures._style import equal_3d, save, triad
 
 CAPTION = """
 Paper: a sketch of the reference curve gamma_r(t), the true end-effector curve gamma(t) and the

@@ -16,9 +16,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import MaxNLocator
 
-from figures import _control_cases as cases
-from figures._robot_draw import draw_robot, robot_points
-from figures._style import equal_3d, save
+from symse3.figures import _control_cases as cases
+from symse3.figures._robot_draw import draw_robot, robot_points
+from symse3.figures._style import equal_3d, save
 
 CAPTION = """
 Paper: the combined effect of f_FF and f_PD along a reference (dotted) like that of Figure 2; the

@@ -24,9 +24,9 @@ import numpy as np
 from matplotlib.colors import LogNorm
 from tqdm import tqdm
 
-from figures import _control_cases as cases
-from figures._style import save
 from symse3 import sim
+from symse3.figures import _control_cases as cases
+from symse3.figures._style import save
 
 CAPTION = """
 Not a figure of the paper: its argument for workspace control, measured. The mobile manipulator

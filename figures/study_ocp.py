@@ -1,6 +1,6 @@
 """Study: how far from optimal are the De Casteljau curves? (acceleration cost, Section 3.1)
 
-Runs ``ocp.study`` on random boundary conditions (seed 2003) with the double-geodesic metric
+Runs ``symse3.ocp.study`` on random boundary conditions (seed 2003) with the double-geodesic metric
 M_dg(1, 1), and writes the table (CSV), its key numbers (JSON) and two figures: the distribution
 of the relative excess cost of each De Casteljau structure over the optimum, and one case drawn
 with the three curves overlaid.
@@ -14,9 +14,9 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from figures._style import equal_3d, save, triad
-from ocp import solve_spline, study
 from symse3 import casteljau
+from symse3.figures._style import equal_3d, save, triad
+from symse3.ocp import solve_spline, study
 
 CAPTION = """
 Not in the paper (it states the variational problem and Theorem 1 only). For random boundary

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from figures import _style
 from symse3 import codegen, se3, sim
+from symse3.figures import _style
 from symse3.robot import mobile_manipulator
 
 CAPTION = """

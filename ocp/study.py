@@ -3,12 +3,12 @@ acceleration cost (Section 3.1)? A study over random boundary conditions.
 
 For each case (fixed seed): relative rotation angles from 0.05 rad to 3.0 rad (near pi),
 translations from 0 to 2 m, boundary speeds from rest-to-rest to fast; T = 1 s. We compute J of
-the optimum (:func:`ocp.solve_spline`, N = 64) and of both De Casteljau cubics (double geodesic
-and screw, :func:`ocp.acceleration_cost` with the same metric), the relative excess cost
-``J_dc / J_opt - 1`` and the largest pose deviation from the optimum along the curve (rotation
-angle and translation). Cases run in parallel through any ``concurrent.futures`` executor
-(processes by default; ``dask.distributed.Client.get_executor()`` for a cluster); the results do
-not depend on how they were run.
+the optimum (:func:`symse3.ocp.solve_spline`, N = 64) and of both De Casteljau cubics (double
+geodesic and screw, :func:`symse3.ocp.acceleration_cost` with the same metric), the relative
+excess cost ``J_dc / J_opt - 1`` and the largest pose deviation from the optimum along the
+curve (rotation angle and translation). Cases run in parallel through any ``concurrent.futures``
+executor (processes by default; ``dask.distributed.Client.get_executor()`` for a cluster); the
+results do not depend on how they were run.
 
 >>> cases = sample_cases(2, seed=1)
 >>> sorted(cases[0])[:4]
@@ -25,10 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ocp.cost import acceleration_cost
-from ocp.spline import solve_spline
 from symse3 import casteljau, se3, so3
 from symse3 import metric as _metric
+from symse3.ocp.cost import acceleration_cost
+from symse3.ocp.spline import solve_spline
 
 __all__ = ["sample_cases", "run_case", "run", "write_csv", "summary", "STRUCTURES", "COLUMNS"]
 

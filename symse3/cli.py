@@ -59,8 +59,7 @@ def _need_compiler(what: str) -> None:
 def _reproduce(args) -> int:
     from tqdm import tqdm
 
-    import figures
-    from symse3 import report
+    from symse3 import figures, report
 
     out = Path(args.out)
     names = figures.steps()
@@ -198,7 +197,7 @@ def _bench_names() -> str:
 
 def _step_names() -> str:
     try:
-        import figures
+        from symse3 import figures
 
         return ", ".join(figures.steps())
     except ImportError:

@@ -1,6 +1,6 @@
 """The reproduction report: every figure and study of ``symse3 reproduce`` in one document.
 
-Each step of ``figures`` (a module ``figNN_*`` or ``study_*``) contributes a section: its title
+Each step of ``symse3.figures`` (a module ``figNN_*`` or ``study_*``) contributes a section: its title
 (first line of the module docstring), its caption (the module's ``CAPTION``: what the paper shows
 and what ours shows), its PNG figures, its CSV tables, and its key numbers (a JSON file of
 ``{name: value}`` written by the step). The report is written as Markdown and as standalone HTML
@@ -36,7 +36,7 @@ class Section:
 
 def section_for(name: str, paths: list[Path], seconds: float) -> Section:
     """Collect the report section of step ``name`` from the files it wrote."""
-    module = importlib.import_module(f"figures.{name}")
+    module = importlib.import_module(f"symse3.figures.{name}")
     doc = (module.__doc__ or name).strip().splitlines()[0]
     numbers = {}
     for p in paths:

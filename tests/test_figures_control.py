@@ -8,7 +8,7 @@ import json
 
 import pytest
 
-from figures import run
+from symse3.figures import run
 
 
 @pytest.fixture(scope="module")

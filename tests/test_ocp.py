@@ -11,9 +11,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ocp import SolveError, acceleration_cost, solve_spline, solve_spline_through
-from ocp.spline import ORDER, _hermite, theorem1_residual
 from symse3 import casteljau, metric, se3, so3
+from symse3.ocp import SolveError, acceleration_cost, solve_spline, solve_spline_through
+from symse3.ocp.spline import ORDER, _hermite, theorem1_residual
 
 G0 = se3.exp([0.2, 0.1, -0.3, 0.5, -0.2, 0.1])
 GF = se3.exp([0.4, -0.8, 1.2, 1.0, 0.5, -0.3])

@@ -3,8 +3,8 @@
 import csv
 import json
 
-from figures import study_speed
 from symse3 import report
+from symse3.figures import study_speed
 
 
 def test_speed_step_measures_ratios_and_the_report_carries_them(tmp_path):

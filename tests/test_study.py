@@ -9,8 +9,8 @@ import csv
 import numpy as np
 import pytest
 
-from ocp import study
 from symse3 import casteljau, se3, so3
+from symse3.ocp import study
 
 
 @pytest.fixture(scope="module")
