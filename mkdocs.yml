@@ -11,8 +11,12 @@ validation:
   anchors: warn
 exclude_docs: |
   _griffe/
+  _hooks/
+hooks:
+  - docs/_hooks/site.py
 theme:
   name: material
+  font: false  # the system fonts: no request to a font service
   features:
     - navigation.sections
     - navigation.top
@@ -27,10 +31,13 @@ markdown_extensions:
       generic: true
   - pymdownx.highlight
   - pymdownx.superfences
-# MathJax is loaded by the reader's browser from the CDN; building the site needs no network.
+# MathJax is served with the site (copied from the mathjax package by docs/_hooks/site.py): the
+# site renders its formulas offline and loads nothing from the network.
 extra_javascript:
   - javascripts/mathjax.js
-  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
+  - javascripts/mathjax/tex-chtml.js
+extra_css:
+  - stylesheets/extra.css
 plugins:
   - search
   - mkdocstrings:

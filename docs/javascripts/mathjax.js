@@ -1,4 +1,6 @@
-// MathJax 3 settings for pymdownx.arithmatex (generic mode): typeset only the math it marks.
+// MathJax 3 settings for pymdownx.arithmatex (generic mode): typeset the math it marks, and the
+// math of headings in the navigation and table of contents (their text is plain \( ... \)).
+// MathJax itself is served with the site (javascripts/mathjax/, copied by docs/_hooks/site.py).
 window.MathJax = {
   tex: {
     inlineMath: [["\\(", "\\)"]],
@@ -8,6 +10,6 @@ window.MathJax = {
   },
   options: {
     ignoreHtmlClass: ".*|",
-    processHtmlClass: "arithmatex",
+    processHtmlClass: "arithmatex|md-ellipsis",
   },
 };

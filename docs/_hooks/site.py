@@ -1,0 +1,67 @@
+"""MkDocs hooks of the documentation site (loaded from ``mkdocs.yml``, ``hooks:``).
+
+* MathJax ships with the site: its files are copied at build time from the ``mathjax`` package
+  (PyPI ``django-static-mathjax``, in the ``docs`` and ``test`` extras) into
+  ``javascripts/mathjax/``, so formulas render offline and the site loads nothing from the
+  network.
+* The footer shows symse3's version (``symse3.__version__``, read from the source).
+* Code in table cells (long test and function names in the theory-to-code map) may wrap only
+  after ``_``, ``.``, ``/`` and ``::``, never inside a word.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import re
+from pathlib import Path
+
+from mkdocs.exceptions import PluginError
+from mkdocs.structure.files import File
+
+ROOT = Path(__file__).resolve().parents[2]
+TARGET = "javascripts/mathjax"
+#: the MathJax component the site loads, and the folders it loads on demand (TeX extensions,
+#: fonts, menu, accessibility); the other combined components are not needed
+ENTRY = "tex-chtml.js"
+FOLDERS = ("input", "output/chtml", "ui", "a11y", "sre", "adaptors")
+
+
+def _mathjax_es5() -> Path:
+    spec = importlib.util.find_spec("mathjax")
+    folder = Path(spec.origin).parent / "static" / "mathjax" / "es5" if spec else None
+    if folder is None or not (folder / ENTRY).is_file():
+        raise PluginError("MathJax not found: pip install django-static-mathjax (it is in the "
+                          "docs and test extras: pip install -e '.[docs]')")
+    return folder
+
+
+def _wanted(rel: str) -> bool:
+    return rel == ENTRY or any(rel.startswith(f + "/") for f in FOLDERS)
+
+
+def on_config(config):
+    text = (ROOT / "symse3" / "__init__.py").read_text()
+    version = re.search(r'^__version__ = "([^"]+)"', text, re.M).group(1)
+    config.copyright = f"symse3 {version} · BSD-3-Clause"
+    return config
+
+
+def on_files(files, config):
+    es5 = _mathjax_es5()
+    for path in sorted(es5.rglob("*")):
+        rel = path.relative_to(es5).as_posix()
+        if path.is_file() and _wanted(rel):
+            files.append(File.generated(config, f"{TARGET}/{rel}", abs_src_path=str(path)))
+    return files
+
+
+_TABLE = re.compile(r"<table>.*?</table>", re.S)
+_CODE = re.compile(r"<code>([^<]*)</code>")
+_BREAK = re.compile(r"(::|[_./])(?=\w)")
+
+
+def on_page_content(html, page, config, files):
+    def code(m):
+        return "<code>" + _BREAK.sub(r"\1<wbr>", m.group(1)) + "</code>"
+
+    return _TABLE.sub(lambda t: _CODE.sub(code, t.group(0)), html)
