@@ -17,6 +17,7 @@ import numpy as np
 
 from symse3 import casteljau, se3, so3
 from symse3.figures._style import equal_3d, save, triad
+from symse3.report import Claim
 
 
 @dataclass(frozen=True)
@@ -95,6 +96,26 @@ LABELS = {"double_geodesic": "double geodesic (SO(3) x R^3)",
           "screw": "screw (Ad-invariant)"}
 
 
+#: how the report shows the numbers of :func:`compare` (Figures 2-4)
+COMPARE_NUMBERS = {
+    "straightness_double_geodesic": ("largest distance of the double-geodesic position path "
+                                     "from the line p0-pf", "m"),
+    "straightness_screw": ("largest distance of the screw position path from the line p0-pf",
+                           "m"),
+    "translation": ("distance |pf - p0| of the boundary positions", "m"),
+    "max_position_gap": ("largest distance between the two position paths (same t)", "m"),
+    "max_boundary_twist_error": ("largest error of the boundary twists X0, Xf of both curves",
+                                 "rad/s, m/s"),
+}
+
+
+def boundary_claim(stem: str) -> Claim:
+    """Both cubics interpolate the boundary data: the De Casteljau construction (Section 3.2)."""
+    return Claim("both curves take the boundary twists X0, Xf", "the De Casteljau cubic "
+                 "interpolates g0, gf with the boundary velocities (Section 3.2)",
+                 key=f"{stem}_max_boundary_twist_error", at_most=1e-9)
+
+
 def _control_positions(case: Case, structure: str) -> np.ndarray:
     """Positions of the control points g0, g1, g2, gf of the curve."""
     g0, gf, T = case.g0, case.gf, case.T
@@ -162,6 +183,7 @@ def compare(case: Case, out: Path, stem: str, title: str, quick: bool = False) -
     fig.subplots_adjust(left=0.0, right=0.98, top=0.8, bottom=0.1, wspace=0.05)
     numbers = {f"{stem}_straightness_{s}": straightness(poses[s][:, :3, 3])
                for s in casteljau.STRUCTURES}
+    numbers[f"{stem}_translation"] = float(np.linalg.norm(np.subtract(case.pf, case.p0)))
     numbers[f"{stem}_max_position_gap"] = float(
         np.linalg.norm(poses["screw"][:, :3, 3] - poses["double_geodesic"][:, :3, 3],
                        axis=1).max())

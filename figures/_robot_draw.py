@@ -19,6 +19,7 @@ from matplotlib.animation import FuncAnimation, PillowWriter
 
 from symse3 import casteljau, ik, se3, so3
 from symse3.figures._style import equal_3d, save, triad
+from symse3.report import Claim
 from symse3.robot import algorithms, mobile_manipulator, parameters
 
 #: Initial joints of Figure 6: base at the origin, upper arm raised 34 deg, elbow bent (forearm
@@ -157,6 +158,39 @@ def _scene(ax, robot, res, structure, snapshots, view=(16, -72)) -> np.ndarray:
         pts.append(robot_points(robot, res.q[k]))
     ax.view_init(*view)
     return np.vstack(pts)
+
+
+#: how the report shows the numbers of :func:`nominal_figure` (Figures 7-8)
+NOMINAL_NUMBERS = {
+    "max_pose_error_angle": ("largest end-effector rotation error along the path", "rad"),
+    "max_pose_error_translation": ("largest end-effector position error along the path", "m"),
+    "max_condition_with_objective": ("largest condition number, with the objective", ""),
+    "max_condition_without_objective": ("largest condition number, without (k0 = 0)", ""),
+    "mean_condition_with_objective": ("mean condition number, with the objective", ""),
+    "mean_condition_without_objective": ("mean condition number, without (k0 = 0)", ""),
+    "max_base_gap_between_structures": ("largest distance between the base paths of the two "
+                                        "metrics", "m"),
+    "base_travel": ("length of the base path", "m"),
+    "damped_samples": ("samples where the IK needed damping", ""),
+    "limit_violation": ("largest joint-limit violation", "rad or m"),
+    "max_abs_tau": ("peak |torque| per joint (base x, y, yaw, arm 1-6)", "N, N m"),
+}
+
+
+def nominal_claims(stem: str, figure: str) -> list[Claim]:
+    """What Figures 7 and 8 reproduce: the IK of eq. (26) tracks the curve within the limits,
+    and the condition-number objective lowers the condition number."""
+    return [
+        Claim("the whole robot tracks the end-effector curve", f"nominal motion along the "
+              f"De Casteljau curve by the IK of eq. (26) ({figure})",
+              key=f"{stem}_max_pose_error_translation", at_most=1e-6),
+        Claim("the condition-number objective lowers the mean condition number",
+              "condition number as the secondary objective of the redundancy resolution",
+              key=f"{stem}_mean_condition_with_objective",
+              per=f"{stem}_mean_condition_without_objective", at_most=1.0),
+        Claim("no joint leaves its limits", "(ours: the shipped model's joint limits)",
+              key=f"{stem}_limit_violation", at_most=0.0),
+    ]
 
 
 def nominal_figure(structure: str, out: Path, stem: str, title: str,

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from symse3.figures._cases import ALIGNED, compare
+from symse3.figures._cases import ALIGNED, COMPARE_NUMBERS, boundary_claim, compare
+from symse3.report import Claim
 
 CAPTION = """
 Paper: the two De Casteljau curves in the special situation where the translation pf - p0 lies
@@ -20,6 +21,16 @@ rounding level); (b) the screw curve, built from the same data, bends away from 
 screw geodesic couples the rotation into the translation. The dashed path is the other curve,
 the dotted polygon the control points.
 """
+
+NUMBERS = COMPARE_NUMBERS
+CLAIMS = [
+    Claim("the double-geodesic position path is a straight line", "a straight line "
+          '"independent of the amount of the rotation" (Section 6.2.1, Figure 2)',
+          key="fig02_aligned_straightness_double_geodesic", at_most=1e-9),
+    Claim("the screw curve, from the same data, is not", "the Ad-invariant curve differs "
+          "(Figure 2)", key="fig02_aligned_straightness_screw", at_least=0.01),
+    boundary_claim("fig02_aligned"),
+]
 
 
 def make(out: Path, quick: bool = False) -> list[Path]:

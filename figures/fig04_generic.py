@@ -7,7 +7,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from symse3.figures._cases import GENERIC_LARGE, compare
+from symse3.figures._cases import COMPARE_NUMBERS, GENERIC_LARGE, boundary_claim, compare
+from symse3.report import Claim
 
 CAPTION = """
 Paper: "the more consistent is the rotation component of the desired motion (with respect to
@@ -16,6 +17,19 @@ the translational part), the more the two curves will look different (compare Fi
 angular velocities: the double-geodesic position path is the same Bezier curve as in Figure 3
 (it ignores the rotation), the screw path is pulled far away from it.
 """
+
+NUMBERS = COMPARE_NUMBERS
+CLAIMS = [
+    Claim("large rotation: the two position paths differ much more than in Figure 3",
+          '"the more consistent is the rotation component ..., the more the two curves will '
+          'look different" (Figures 3, 4)', key="fig04_generic_max_position_gap",
+          per="fig03_generic_max_position_gap", at_least=3.0),
+    Claim("the double-geodesic position path ignores the rotation (the same as Figure 3's)",
+          "the double-geodesic translation is the Bezier curve of the positions (Section 3.2)",
+          key="fig04_generic_straightness_double_geodesic",
+          per="fig03_generic_straightness_double_geodesic", at_least=1 - 1e-5, at_most=1 + 1e-5),
+    boundary_claim("fig04_generic"),
+]
 
 
 def make(out: Path, quick: bool = False) -> list[Path]:

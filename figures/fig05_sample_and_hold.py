@@ -11,6 +11,7 @@ import numpy as np
 from symse3 import casteljau
 from symse3.figures._cases import SAMPLE_DT, SAMPLED
 from symse3.figures._style import equal_3d, save, triad
+from symse3.report import Claim
 
 CAPTION = f"""
 Paper: the first-order sample and hold of a reference curve on the Lie group: at each sample
@@ -24,6 +25,22 @@ curve and the held twists V_k (here divided by dt, a velocity): a zero-order hol
 velocity, i.e. a first-order hold of the pose. (c) The position error of the piecewise screw
 curve against the smooth one for a range of dt: it decreases as dt^2.
 """
+
+NUMBERS = {
+    "dt": ("sampling interval of panel (a)", "s"),
+    "max_position_error": ("largest position error of the piecewise screw motion, panel (a)",
+                           "m"),
+    "sample_error": ("largest pose-entry error at the samples", ""),
+    "error_order": ("slope of log(error) against log(dt), panel (c)", ""),
+}
+CLAIMS = [
+    Claim("the piecewise screw motion passes through the samples", "g_k exp(s V_k) with "
+          "V_k = log(g_k^-1 g_(k+1)) joins the samples (eqs. 24-25)", key="fig05_sample_error",
+          at_most=1e-12),
+    Claim("the sample-and-hold error falls as dt^2", "a first-order hold of the pose "
+          "(eqs. 24-25; the order is ours)", key="fig05_error_order", at_least=1.8,
+          at_most=2.2),
+]
 
 
 def make(out: Path, quick: bool = False) -> list[Path]:

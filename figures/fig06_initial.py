@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -11,6 +12,7 @@ from matplotlib.ticker import MaxNLocator
 from symse3 import ik
 from symse3.figures._robot_draw import INITIAL_Q, draw_robot, robot_points
 from symse3.figures._style import equal_3d, save, triad
+from symse3.report import Claim
 from symse3.robot import mobile_manipulator
 
 CAPTION = f"""
@@ -25,6 +27,14 @@ origins (deck mount, shoulder, elbow, the 0.15 m forearm offset, wrist centre); 
 frame (x red, y green, z blue) is at the wrist centre (identity tool). The base yaw and arm joint
 1 share the vertical axis through the mount.
 """
+
+NUMBERS = {"condition": ("condition number of the normalised Jacobian at q0", ""),
+           "manipulability": ("manipulability of the normalised Jacobian at q0", "")}
+CLAIMS = [
+    Claim("the initial configuration is away from singularities", "the initial configuration "
+          "of the chain (Figure 6), from which Figures 7 and 8 start",
+          key="fig06_initial_condition", at_most=2.0),
+]
 
 
 def make(out: Path, quick: bool = False) -> list[Path]:
@@ -46,4 +56,7 @@ def make(out: Path, quick: bool = False) -> list[Path]:
                  f"q0 = ({', '.join(f'{v:g}' for v in INITIAL_Q)})\n"
                  f"condition number {cond:.2f}, manipulability {manip:.3f} "
                  "(normalised Jacobian)", fontsize=9)
-    return save(fig, out, "fig06_initial")
+    json_path = out / "fig06_initial.json"
+    json_path.write_text(json.dumps({"fig06_initial_condition": cond,
+                                     "fig06_initial_manipulability": manip}, indent=1))
+    return save(fig, out, "fig06_initial") + [json_path]

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from symse3.figures._robot_draw import animate, nominal_figure
+from symse3.figures._robot_draw import NOMINAL_NUMBERS, animate, nominal_claims, nominal_figure
+from symse3.report import Claim
 
 CAPTION = """
 Paper: the nominal motion of the whole robot (Puma 560 on the Nomad XR4000) along a De Casteljau
@@ -21,6 +22,14 @@ structures (this one solid, Figure 8's dashed); (c) base y and yaw along time fo
 (d) the condition number with and without the secondary objective. An animation of this motion
 is saved next to the figure (fig07_nominal_dg.gif).
 """
+
+NUMBERS = NOMINAL_NUMBERS
+CLAIMS = [
+    Claim("the base paths of the two metrics differ", "the base trajectory differs from that "
+          "of Figure 8 (Figures 7, 8)", key="fig07_nominal_dg_max_base_gap_between_structures",
+          at_least=0.01),
+    *nominal_claims("fig07_nominal_dg", "Figure 7"),
+]
 
 
 def make(out: Path, quick: bool = False) -> list[Path]:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from symse3.figures._robot_draw import nominal_figure
+from symse3.figures._robot_draw import NOMINAL_NUMBERS, nominal_claims, nominal_figure
 
 CAPTION = """
 Paper: the nominal motion of the robot for the same boundary data as Figure 7 but with the
@@ -16,6 +16,9 @@ base and end-effector paths (this one solid, Figure 7's dashed) and the largest 
 the two base paths; (c) base y and yaw for both; (d) the condition number with and without the
 secondary objective.
 """
+
+NUMBERS = NOMINAL_NUMBERS
+CLAIMS = nominal_claims("fig08_nominal_ad", "Figure 8")
 
 
 def make(out: Path, quick: bool = False) -> list[Path]:

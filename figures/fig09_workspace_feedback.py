@@ -21,6 +21,7 @@ import numpy as np
 from symse3 import control, se3
 from symse3.figures import _control_cases as cases
 from symse3.figures._style import equal_3d, save, triad
+from symse3.report import Claim
 
 CAPTION = """
 Paper: a sketch of the reference curve gamma_r(t), the true end-effector curve gamma(t) and the
@@ -41,6 +42,36 @@ from the true gamma_e.
 """
 
 STEM = "fig09_workspace_feedback"
+_REBUILD = "norm of log(gamma_e^-1 rebuilt), (rad, m)"
+NUMBERS = {
+    "initial_error_deg": ("initial rotation error of gamma_e", "deg"),
+    "initial_error_mm": ("initial position error |p - p_r|", "mm"),
+    "final_error_deg": ("final rotation error", "deg"),
+    "final_error_mm": ("final position error", "mm"),
+    "max_error_last_second_deg": ("largest rotation error over the last second", "deg"),
+    "max_error_last_second_mm": ("largest position error over the last second", "mm"),
+    "phi_ratio_final_initial": ("phi of eq. (17), final / initial", ""),
+    "rebuild_with_transport_max_distance": ("largest distance of gamma_e rebuilt with X_e "
+                                            "(eq. 16) from gamma_e", _REBUILD),
+    "rebuild_without_transport_max_distance": ("largest distance of gamma_e rebuilt with "
+                                               "X - X_r (no transport)", _REBUILD),
+    "rebuild_without_transport_final_distance": ("final distance of the rebuild without the "
+                                                 "transport", _REBUILD),
+    "duration_s": ("simulated time", "s"),
+    "wall_time_s": ("wall time of the simulation", "s"),
+}
+CLAIMS = [
+    Claim("the position error converges", "the workspace controller makes the group error "
+          "gamma_e converge to the identity (Prop. 3, Figure 9)", key=f"{STEM}_final_error_mm",
+          per=f"{STEM}_initial_error_mm", at_most=0.01, quick=False),
+    Claim("the rotation error converges", "(as above)", key=f"{STEM}_final_error_deg",
+          per=f"{STEM}_initial_error_deg", at_most=0.01, quick=False),
+    Claim("with the transport Ad(gamma_e^-1), X_e rebuilds gamma_e", "the velocity error needs "
+          "the transport map (eq. 16, Figure 9)",
+          key=f"{STEM}_rebuild_with_transport_max_distance", at_most=1e-5),
+    Claim("without the transport, X - X_r does not", "(as above)",
+          key=f"{STEM}_rebuild_without_transport_max_distance", at_least=1e-2),
+]
 MARKS = (0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.5)
 WINDOW = 2.5  # s: panel (a) shows the recovery
 COLORS = {"reference": "0.15", "true": "tab:blue", "error": "tab:red", "naive": "tab:orange",

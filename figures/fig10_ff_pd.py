@@ -19,6 +19,7 @@ from matplotlib.ticker import MaxNLocator
 from symse3.figures import _control_cases as cases
 from symse3.figures._robot_draw import draw_robot, robot_points
 from symse3.figures._style import equal_3d, save
+from symse3.report import Claim
 
 CAPTION = """
 Paper: the combined effect of f_FF and f_PD along a reference (dotted) like that of Figure 2; the
@@ -44,6 +45,56 @@ without touching the end effector, while the gains set the end effector's reacti
 """
 
 STEM = "fig10_ff_pd"
+_PER_CASE = {
+    "time_to_1pct_translation_error_s": ("time until the position error is 1 % of its initial "
+                                         "value", "s"),
+    "error_at_0.5s_mm": ("position error at t = 0.5 s", "mm"),
+    "final_error_mm": ("final position error", "mm"),
+    "final_error_deg": ("final rotation error", "deg"),
+    "peak_f_pd_rot": ("peak |f_PD| rotation part", "rad/s^2"),
+    "peak_f_pd_trans": ("peak |f_PD| translation part", "m/s^2"),
+    "peak_f_ff_trans": ("peak |f_FF| translation part", "m/s^2"),
+    "peak_base_speed": ("peak base speed", "m/s"),
+    "peak_base_speed_zero_error": ("peak base speed, from zero initial error", "m/s"),
+    "peak_base_acceleration": ("peak base acceleration", "m/s^2"),
+    "peak_base_acceleration_zero_error": ("peak base acceleration, from zero initial error",
+                                          "m/s^2"),
+    "peak_yaw_rate": ("peak base yaw rate", "rad/s"),
+    "max_base_deviation_from_zero_error_mm": ("largest distance of the base from its "
+                                              "zero-error path", "mm"),
+    "max_base_speed_deviation": ("largest difference of the base velocity from the zero-error "
+                                 "run", "m/s"),
+    "base_travel_m": ("length of the base path", "m"),
+    "peak_base_force_N": ("peak base force |(tau_x, tau_y)|", "N"),
+    "peak_arm_torque_Nm": ("peak arm joint torque", "N m"),
+}
+NUMBERS = {
+    **{f"{c.key}_{k}": (f"{c.label}: {label}", unit) for c in cases.FIG10_CASES
+       for k, (label, unit) in _PER_CASE.items()},
+    "ee_error_difference_high_vs_heavy_base_mm": ("largest difference of the position errors "
+                                                  "of (a) and (b)", "mm"),
+    "ee_error_difference_high_vs_heavy_base_deg": ("largest difference of the rotation errors "
+                                                   "of (a) and (b)", "deg"),
+    "duration_s": ("simulated time", "s"),
+}
+CLAIMS = [
+    Claim("high gains recover the error promptly", 'the error is recovered "very promptly" '
+          "(Figure 10)", key=f"{STEM}_high_time_to_1pct_translation_error_s", at_most=1.0),
+    Claim("... with an abrupt movement of the base", '"an abrupt movement of the end-effector '
+          'that propagates down to the platform"', key=f"{STEM}_high_peak_base_acceleration",
+          per=f"{STEM}_high_peak_base_acceleration_zero_error", at_least=3.0),
+    Claim("weighting the base in the pseudoinverse reduces the feedback's effect on it",
+          'its effect on the base can be "independently reduced" by the weights of the '
+          "pseudoinversion", key=f"{STEM}_high_heavy_base_max_base_deviation_from_zero_error_mm",
+          per=f"{STEM}_high_max_base_deviation_from_zero_error_mm", at_most=0.33),
+    Claim("... without changing the end effector's error", "(ours: the dynamically consistent "
+          "pull-back makes the end effector the rigid body of Prop. 3 whatever W)",
+          key=f"{STEM}_ee_error_difference_high_vs_heavy_base_mm", at_most=0.01),
+    Claim("lower gains reduce the reaction on the end effector", 'the reaction "can be reduced '
+          'on the end-effector by tuning K1, K2 and KD"',
+          key=f"{STEM}_tuned_heavy_base_peak_f_pd_trans", per=f"{STEM}_high_peak_f_pd_trans",
+          at_most=0.5),
+]
 FF, PD = "tab:blue", "tab:red"
 
 

@@ -27,6 +27,7 @@ from tqdm import tqdm
 from symse3 import sim
 from symse3.figures import _control_cases as cases
 from symse3.figures._style import save
+from symse3.report import Claim
 
 CAPTION = """
 Not a figure of the paper: its argument for workspace control, measured. The mobile manipulator
@@ -47,6 +48,22 @@ joint PD acts on the base coordinates directly with a stiffness scaled by the 17
 """
 
 STEM = "study_control"
+NUMBERS = {"runs": ("runs", ""), "median_sim_wall_s": ("median wall time of a simulation", "s"),
+           "median_run_wall_s": ("median wall time of a run (simulation and set-up)", "s"),
+           "total_run_wall_s": ("total wall time of the runs", "s")}
+_DRIFT = "study_control: drift, worst final translation over references and starts, {} [mm]"
+CLAIMS = [
+    Claim("without disturbance the dynamic workspace controller tracks within 1 mm",
+          "workspace control of the end effector (Prop. 3, Section 6.3)",
+          key="study_control: fig2 on ref., none, workspace-dynamic: RMS translation [mm]",
+          at_most=1.0),
+    Claim("under base drift the joint controller ends off, the workspace controllers do not",
+          "the base's odometry drifts and joint measurements alone are not enough: the "
+          "motivation for workspace control (Section 1)", key=_DRIFT.format("joint"),
+          per=_DRIFT.format("workspace-dynamic"), at_least=3.0),
+    Claim("... the same for the pseudoinverse pull-back", "(as above)",
+          key=_DRIFT.format("joint"), per=_DRIFT.format("workspace-pinv"), at_least=3.0),
+]
 STARTS = {"on_reference": np.zeros(9), "initial_error": cases.INITIAL_ERROR}
 START_LABELS = {"on_reference": "on ref.", "initial_error": "init. err."}
 CONTROLLER_LABELS = {"workspace-pinv": "workspace\npinv (20-21)",

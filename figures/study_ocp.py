@@ -17,6 +17,7 @@ import numpy as np
 from symse3 import casteljau
 from symse3.figures._style import equal_3d, save, triad
 from symse3.ocp import solve_spline, study
+from symse3.report import Claim
 
 CAPTION = """
 Not in the paper (it states the variational problem and Theorem 1 only). For random boundary
@@ -43,6 +44,23 @@ KEY_NUMBERS = ["cases", "double_geodesic: median excess", "double_geodesic: max 
                "double_geodesic: max rotation deviation [rad]", "screw: median excess",
                "screw: max excess", "screw: max position deviation [m]",
                "median seconds per case"]
+
+NUMBERS = {"cases": ("random boundary conditions", ""),
+           "double_geodesic: median excess": ("double geodesic: median excess J_dc / J_opt - 1",
+                                              ""),
+           "double_geodesic: max excess": ("double geodesic: largest excess", ""),
+           "double_geodesic: share of cases within 1% of optimum": (
+               "double geodesic: share of cases within 1 % of the optimum", ""),
+           "screw: median excess": ("screw: median excess J_dc / J_opt - 1", ""),
+           "screw: max excess": ("screw: largest excess", ""),
+           "median seconds per case": ("median wall time per case", "s")}
+_NOT_IN_PAPER = "not in the paper (it states the variational problem and Theorem 1 only)"
+CLAIMS = [
+    Claim("with M_dg the double-geodesic cubic is within 1 % of the optimum", _NOT_IN_PAPER,
+          key="double_geodesic: share of cases within 1% of optimum", at_least=0.95),
+    Claim("the screw cubic costs more than the optimum", _NOT_IN_PAPER,
+          key="screw: median excess", at_least=0.005),
+]
 
 
 def _excess_figure(rows, out: Path) -> list[Path]:

@@ -16,15 +16,36 @@ import pinocchio as pin
 
 from symse3 import codegen, se3, sim
 from symse3.figures import _style
+from symse3.report import Claim
 from symse3.robot import mobile_manipulator
 
 CAPTION = """
-The paper reports no timings. Ours: per-evaluation times of the generated C (timed in a C loop,
-batches of 100,000 for exp/log and 10,000 for the dynamics) beside the Pinocchio call a Python
-user would make (median of single calls), and the wall time of a closed-loop simulation of the
-mobile manipulator at 1 kHz with RK4 (one generated C call) against real time. Ratios are
-speed-ups; the machine's load changes them by up to 2x (see docs/benchmarks.md for full runs).
+The paper reports no timings. Ours: the comparison of bench/bench_se3.py and
+bench/bench_dynamics.py, shorter: per-evaluation times of the generated C, timed in a C loop over
+a batch (100,000 inputs for exp/log, 10,000 states for the dynamics), beside the same Pinocchio
+calls from Python, one per input (pin.exp6(nu), pin.log6(g), pin.aba); and the wall time of a
+closed-loop simulation of the mobile manipulator at 1 kHz with RK4 (one generated C call)
+against real time. A speed-up here is (Pinocchio called from Python) / (generated C in a C
+loop); docs/benchmarks.md gives full runs and the native anchor (Pinocchio's C++ called from
+C++). The machine's load moves these ratios by up to 2x.
 """
+
+NUMBERS = {"speedup_SE3_exp": ("pin.exp6 from Python / generated C", "x"),
+           "speedup_SE3_log": ("pin.log6 from Python / generated C", "x"),
+           "speedup_forward_dynamics": ("pin.aba from Python / generated C", "x"),
+           "simulation_real_time_factor": ("simulated time / wall time of the closed loop", "x"),
+           "simulation_seconds": ("simulated time", "s")}
+_TARGET = "no timings in the paper; the target of docs/benchmarks.md"
+CLAIMS = [
+    Claim("generated SE(3) exp: 10x the Pinocchio call from Python", _TARGET,
+          key="speedup_SE3_exp", at_least=10.0, quick=False),
+    Claim("generated SE(3) log: 10x the Pinocchio call from Python", _TARGET,
+          key="speedup_SE3_log", at_least=10.0, quick=False),
+    Claim("generated forward dynamics: 4x pin.aba from Python", _TARGET,
+          key="speedup_forward_dynamics", at_least=4.0, quick=False),
+    Claim("the closed loop runs 100x faster than real time", _TARGET,
+          key="simulation_real_time_factor", at_least=100.0, quick=False),
+]
 
 
 def _median_call(fn, args_list, repeats: int = 5) -> float:
@@ -47,9 +68,9 @@ def _rows(quick: bool):
     nus = [(se3.to_pin(xi[:, i]),) for i in range(calls)]
     mats = [(g[:, 4 * i:4 * i + 4],) for i in range(calls)]
     yield ("SE(3) exp", codegen.time_c(se3.exp.function().map(n_se3), [xi], repeats=7) / n_se3,
-           "pin.exp6(nu).homogeneous", _median_call(lambda v: pin.exp6(v).homogeneous, nus))
+           "pin.exp6(nu)", _median_call(pin.exp6, nus))
     yield ("SE(3) log", codegen.time_c(se3.log.function().map(n_se3), [g], repeats=7) / n_se3,
-           "pin.log6(g).vector", _median_call(lambda m: pin.log6(m).vector, mats))
+           "pin.log6(g)", _median_call(pin.log6, mats))
 
     robot = mobile_manipulator()
     model, data = robot.pin_model, robot.pin_model.createData()

@@ -87,7 +87,7 @@ def _reproduce(args) -> int:
         sections.append(report.section_for(name, paths, time.perf_counter() - t0))
     bar.close()
     total = time.perf_counter() - start
-    written = report.write(sections, out, total)
+    written = report.write(sections, out, total, quick=args.quick)
     if not args.quiet:
         for s in sections:
             print(f"  {s.name:<32s} {s.seconds:7.1f} s")

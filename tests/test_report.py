@@ -15,8 +15,8 @@ def test_speed_step_measures_ratios_and_the_report_carries_them(tmp_path):
     assert all(v > 0 for v in numbers.values())
     with (tmp_path / "study_speed.csv").open() as fh:
         rows = list(csv.DictReader(fh))
-    assert [r["Pinocchio call"] for r in rows] == ["pin.exp6(nu).homogeneous",
-                                                   "pin.log6(g).vector", "pin.aba"]
+    # the calls bench/bench_se3.py and bench/bench_dynamics.py time
+    assert [r["Pinocchio call"] for r in rows] == ["pin.exp6(nu)", "pin.log6(g)", "pin.aba"]
 
     section = report.section_for("study_speed", paths, seconds=1.5)
     assert section.images and section.tables and section.numbers == numbers
