@@ -25,6 +25,8 @@ from pathlib import Path
 from symse3 import __version__
 
 REPO = Path(__file__).resolve().parent.parent
+#: benchmarks that ``symse3 bench`` runs only when named with --only
+OPT_IN_BENCHMARKS = {"native"}
 
 
 class UserError(Exception):
@@ -108,6 +110,8 @@ def _bench(args) -> int:
             raise UserError(f"unknown benchmark(s) {', '.join(unknown)}; available: "
                             f"{', '.join(available)}")
         scripts = [s for s in scripts if any(n in s.stem for n in args.only)]
+    else:  # opt-in: minutes of C++ compilation (symse3 bench --only native)
+        scripts = [s for s in scripts if s.stem.removeprefix("bench_") not in OPT_IN_BENCHMARKS]
     _need_compiler("symse3 bench")  # every benchmark times generated C
     for script in scripts:
         print(f"== {script.stem}", flush=True)
@@ -168,9 +172,10 @@ scipy), medians and ratios measured side by side in one run. Results are in docs
 
 _BENCH_EXAMPLES = """\
 examples:
-  symse3 bench                  # all of them (a few minutes)
+  symse3 bench                  # all but native (a few minutes)
   symse3 bench --only se3       # bench_se3.py only
   symse3 bench --only dynamics ik
+  symse3 bench --only native    # Pinocchio's C++ beside our C (opt-in: compiles for minutes)
 
 benchmarks: {benches}"""
 
