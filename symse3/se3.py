@@ -1,12 +1,24 @@
 """The rigid-motion group SE(3): poses, twists, exp/log, Ad, ad, ad* and right Jacobians.
 
-Conventions (design.md, binding): twists are ``xi = (omega, v)``, rotation first; poses are 4x4
+Conventions (docs/conventions.md): twists are ``xi = (omega, v)``, rotation first; poses are 4x4
 ``[[R, p], [0, 1]]``; body twist ``g^-1 gdot``; ``Ad_g = [[R, 0], [p^ R, R]]`` and
 ``ad_X = [[omega^, 0], [v^, omega^]]`` (eq. 3); ``coad(X) = ad_X^T`` is the matrix the paper
 prints for ad*_X in eq. (11). Pinocchio orders twists (v, omega): convert with :func:`to_pin` /
 :func:`from_pin` at that boundary.
 
-Every function accepts CasADi SX/MX expressions or numbers (see ``symse3._dual``).
+Every function accepts CasADi SX/MX expressions (and returns an expression) or numbers (and
+returns float64 numpy arrays; vectors as (6,), (6, 1) or (1, 6)); numeric input is checked, and
+a wrong shape, a non-finite entry or a rotation block that is not a rotation raises ValueError.
+:func:`project` and the Pinocchio conversions are numeric (or symbolic) helpers.
+
+Examples
+--------
+>>> xi = np.array([0.0, 0.0, np.pi / 2, 1.0, 0.0, 0.0])   # (omega, v): a quarter turn about z
+>>> g = exp(xi)
+>>> g[:3, 3].round(6)                                      # the screw motion's end point
+array([0.63662, 0.63662, 0.     ])
+>>> bool(np.allclose(log(g), xi)), bool(np.allclose(Ad(g) @ xi, xi))
+(True, True)
 """
 
 from __future__ import annotations
@@ -38,6 +50,22 @@ def _pose(R, p):
 def hat(xi):
     """The se(3) matrix ``[[omega^, v], [0, 0]]`` of the twist ``xi = (omega, v)`` (Section 2).
 
+    Parameters
+    ----------
+    xi : (6,) array_like or casadi.SX/MX
+        Twist ``(omega, v)``: angular part first (rad/s), then linear (m/s).
+
+    Returns
+    -------
+    (4, 4) ndarray or casadi expression
+
+    Raises
+    ------
+    ValueError
+        Numeric input that is not a finite 6-vector.
+
+    Examples
+    --------
     >>> hat([0, 0, 1, 1, 0, 0])[:3] + 0.0
     array([[ 0., -1.,  0.,  1.],
            [ 1.,  0.,  0.,  0.],
@@ -48,25 +76,111 @@ def hat(xi):
 
 @dual("se3mat")
 def vee(X):
-    """The twist ``(omega, v)`` of an se(3) matrix (inverse of :func:`hat`; Section 2)."""
+    """The twist ``(omega, v)`` of an se(3) matrix (inverse of :func:`hat`; Section 2).
+
+    Parameters
+    ----------
+    X : (4, 4) array_like or casadi.SX/MX
+        ``[[omega^, v], [0, 0]]``.
+
+    Returns
+    -------
+    (6,) ndarray or (6, 1) casadi expression
+        ``(omega, v)``.
+
+    Raises
+    ------
+    ValueError
+        Numeric input that is not finite, whose last row is not 0 or whose 3x3 block is not
+        skew-symmetric (within 1e-9).
+
+    Examples
+    --------
+    >>> vee(hat([1.0, 2.0, 3.0, 4.0, 5.0, 6.0]))
+    array([1., 2., 3., 4., 5., 6.])
+    """
     return ca.vertcat(so3.vee(X[:3, :3]), X[:3, 3])
 
 
 @dual("rot", "vec3")
 def pose(R, p):
-    """The homogeneous matrix ``[[R, p], [0, 1]]`` (the SE(3) element of Section 2)."""
+    """The homogeneous matrix ``[[R, p], [0, 1]]`` (the SE(3) element of Section 2).
+
+    Parameters
+    ----------
+    R : (3, 3) array_like or casadi.SX/MX
+        Rotation.
+    p : (3,) array_like or casadi.SX/MX
+        Translation (m).
+
+    Returns
+    -------
+    (4, 4) ndarray or casadi expression
+
+    Raises
+    ------
+    ValueError
+        Numeric R that is not a rotation within 1e-9, or p that is not a finite 3-vector.
+
+    Examples
+    --------
+    >>> pose(np.eye(3), [1.0, 2.0, 3.0])[:, 3]
+    array([1., 2., 3., 1.])
+    """
     return _pose(R, p)
 
 
 @dual("pose")
 def rotation(g):
-    """The rotation block R of a pose (Section 2)."""
+    """The rotation block R of a pose (Section 2).
+
+    Parameters
+    ----------
+    g : (4, 4) array_like or casadi.SX/MX
+        Pose ``[[R, p], [0, 1]]``.
+
+    Returns
+    -------
+    (3, 3) ndarray or casadi expression
+
+    Raises
+    ------
+    ValueError
+        Numeric input that is not a finite pose (last row ``[0, 0, 0, 1]``, R a rotation within
+        1e-9; :func:`project` repairs a drifted one).
+
+    Examples
+    --------
+    >>> rotation(np.eye(4))[0]
+    array([1., 0., 0.])
+    """
     return g[:3, :3]
 
 
 @dual("pose")
 def translation(g):
-    """The translation p of a pose (Section 2)."""
+    """The translation p of a pose (Section 2).
+
+    Parameters
+    ----------
+    g : (4, 4) array_like or casadi.SX/MX
+        Pose ``[[R, p], [0, 1]]``.
+
+    Returns
+    -------
+    (3,) ndarray or (3, 1) casadi expression
+
+    Raises
+    ------
+    ValueError
+        Numeric input that is not a finite pose (last row ``[0, 0, 0, 1]``, R a rotation within
+        1e-9; :func:`project` repairs a drifted one).
+
+    Examples
+    --------
+    >>> translation(pose(np.eye(3), [1.0, 2.0, 3.0]))
+    array([1., 2., 3.])
+    """
     return g[:3, 3]
 
 
@@ -75,6 +189,23 @@ def exp(xi):
     """The exponential ``exp(hat(xi)) = [[exp(omega^), J_l(omega) v], [0, 1]]``: the screw motion
     of the twist xi after unit time, i.e. the Ad-invariant geodesic ``g0 exp(t X)`` (eq. 5).
 
+    Parameters
+    ----------
+    xi : (6,) array_like or casadi.SX/MX
+        Twist ``(omega, v)``: angular part first (rad/s), then linear (m/s).
+
+    Returns
+    -------
+    (4, 4) ndarray or casadi expression
+        The pose.
+
+    Raises
+    ------
+    ValueError
+        Numeric input that is not a finite 6-vector (or whose angle is beyond 5.3e7 rad).
+
+    Examples
+    --------
     >>> exp([0, 0, np.pi, 1, 0, 0])[:3, 3].round(12) + 0.0  # (+ 0.0: no -0.0)
     array([0.        , 0.63661977, 0.        ])
     """
@@ -92,6 +223,24 @@ def log(g):
 
     ``omega = so3.log(R)``, ``v = J_l(omega)^-1 p`` (used by eq. 24, ``V_k = log(...)``).
 
+    Parameters
+    ----------
+    g : (4, 4) array_like or casadi.SX/MX
+        Pose ``[[R, p], [0, 1]]``.
+
+    Returns
+    -------
+    (6,) ndarray or (6, 1) casadi expression
+        The twist ``(omega, v)``, ``|omega| <= pi``.
+
+    Raises
+    ------
+    ValueError
+        Numeric input that is not a finite pose (last row ``[0, 0, 0, 1]``, R a rotation within
+        1e-9; :func:`project` repairs a drifted one).
+
+    Examples
+    --------
     >>> log(exp([0.1, 0.2, 0.3, 1.0, 2.0, 3.0])).round(12)
     array([0.1, 0.2, 0.3, 1. , 2. , 3. ])
     """
@@ -114,27 +263,115 @@ def log(g):
 
 @dual("pose")
 def inv(g):
-    """The inverse pose ``[[R^T, -R^T p], [0, 1]]`` (used by the group error, eq. 15)."""
+    """The inverse pose ``[[R^T, -R^T p], [0, 1]]`` (used by the group error, eq. 15).
+
+    Parameters
+    ----------
+    g : (4, 4) array_like or casadi.SX/MX
+        Pose ``[[R, p], [0, 1]]``.
+
+    Returns
+    -------
+    (4, 4) ndarray or casadi expression
+
+    Raises
+    ------
+    ValueError
+        Numeric input that is not a finite pose (last row ``[0, 0, 0, 1]``, R a rotation within
+        1e-9; :func:`project` repairs a drifted one).
+
+    Examples
+    --------
+    >>> g = exp([0.1, 0.2, 0.3, 1.0, 2.0, 3.0])
+    >>> bool(np.allclose(compose(inv(g), g), np.eye(4)))
+    True
+    """
     R, p = g[:3, :3], g[:3, 3]
     return _pose(R.T, -R.T @ p)
 
 
 @dual("pose", "pose")
 def compose(g, h):
-    """The group product ``g h`` (matrix product of Section 2, kept on SE(3) for symbols)."""
+    """The group product ``g h`` (matrix product of Section 2, kept on SE(3) for symbols).
+
+    Parameters
+    ----------
+    g, h : (4, 4) array_like or casadi.SX/MX
+        Poses.
+
+    Returns
+    -------
+    (4, 4) ndarray or casadi expression
+        ``g h`` (the bottom row exactly ``[0, 0, 0, 1]``).
+
+    Raises
+    ------
+    ValueError
+        Numeric input that is not a finite pose (last row ``[0, 0, 0, 1]``, R a rotation within
+        1e-9; :func:`project` repairs a drifted one).
+
+    Examples
+    --------
+    >>> compose(pose(np.eye(3), [1.0, 0, 0]), pose(np.eye(3), [0, 2.0, 0]))[:3, 3]
+    array([1., 2., 0.])
+    """
     return _pose(g[:3, :3] @ h[:3, :3], g[:3, :3] @ h[:3, 3] + g[:3, 3])
 
 
 @dual("pose")
 def Ad(g):
-    """The adjoint ``Ad_g = [[R, 0], [p^ R, R]]`` (eq. 3): spatial twist = Ad_g body twist."""
+    """The adjoint ``Ad_g = [[R, 0], [p^ R, R]]`` (eq. 3): spatial twist = Ad_g body twist.
+
+    Parameters
+    ----------
+    g : (4, 4) array_like or casadi.SX/MX
+        Pose ``[[R, p], [0, 1]]``.
+
+    Returns
+    -------
+    (6, 6) ndarray or casadi expression
+        Acting on twists in (omega, v) order.
+
+    Raises
+    ------
+    ValueError
+        Numeric input that is not a finite pose (last row ``[0, 0, 0, 1]``, R a rotation within
+        1e-9; :func:`project` repairs a drifted one).
+
+    Examples
+    --------
+    >>> g, xi = exp([0.1, 0.2, 0.3, 1.0, 2.0, 3.0]), np.array([0.3, -0.1, 0.2, 0.5, 0.0, 1.0])
+    >>> bool(np.allclose(hat(Ad(g) @ xi), g @ hat(xi) @ inv(g)))
+    True
+    """
     R, p = g[:3, :3], g[:3, 3]
     return ca.vertcat(ca.horzcat(R, ca.DM.zeros(3, 3)), ca.horzcat(_skew(p) @ R, R))
 
 
 @dual("vec6")
 def ad(xi):
-    """The bracket matrix ``ad_X = [[omega^, 0], [v^, omega^]]`` (eq. 3): ``[X, Y] = ad_X Y``."""
+    """The bracket matrix ``ad_X = [[omega^, 0], [v^, omega^]]`` (eq. 3): ``[X, Y] = ad_X Y``.
+
+    Parameters
+    ----------
+    xi : (6,) array_like or casadi.SX/MX
+        Twist ``(omega, v)``: angular part first (rad/s), then linear (m/s).
+
+    Returns
+    -------
+    (6, 6) ndarray or casadi expression
+
+    Raises
+    ------
+    ValueError
+        Numeric input that is not a finite 6-vector.
+
+    Examples
+    --------
+    >>> X, Y = np.array([1.0, 0, 0, 0, 1.0, 0]), np.array([0, 1.0, 0, 0, 0, 1.0])
+    >>> bool(np.allclose(hat(ad(X) @ Y), hat(X) @ hat(Y) - hat(Y) @ hat(X)))
+    True
+    """
     W, V = _skew(xi[:3]), _skew(xi[3:])
     return ca.vertcat(ca.horzcat(W, ca.DM.zeros(3, 3)), ca.horzcat(V, W))
 
@@ -145,6 +382,26 @@ def coad(xi):
 
     The paper labels it ``-(ad_X)^T``; the matrix printed is ``+(ad_X)^T`` and that is what the
     Euler-Poincare equations need (docs/conventions.md). It acts on wrenches (torque, force).
+
+    Parameters
+    ----------
+    xi : (6,) array_like or casadi.SX/MX
+        Twist ``(omega, v)``: angular part first (rad/s), then linear (m/s).
+
+    Returns
+    -------
+    (6, 6) ndarray or casadi expression
+
+    Raises
+    ------
+    ValueError
+        Numeric input that is not a finite 6-vector.
+
+    Examples
+    --------
+    >>> X = np.array([0.1, 0.2, 0.3, 1.0, 2.0, 3.0])
+    >>> bool(np.allclose(coad(X), ad(X).T))
+    True
     """
     return ad(xi).T
 
@@ -167,6 +424,25 @@ def right_jacobian(xi):
 
     ``J_r(xi) = J_l(-xi) = [[J_r(omega), 0], [Q(-omega, -v), J_r(omega)]]``; it equals the series
     ``sum_k (-ad_xi)^k / (k+1)!`` and is finite and smooth at omega = 0 for any v.
+
+    Parameters
+    ----------
+    xi : (6,) array_like or casadi.SX/MX
+        Twist ``(omega, v)``: angular part first (rad/s), then linear (m/s).
+
+    Returns
+    -------
+    (6, 6) ndarray or casadi expression
+
+    Raises
+    ------
+    ValueError
+        Numeric input that is not a finite 6-vector (or whose angle is beyond 5.3e7 rad).
+
+    Examples
+    --------
+    >>> float(right_jacobian(np.zeros(6)).trace())
+    6.0
     """
     omega, v = xi[:3], xi[3:]
     Jr = so3.right_jacobian(omega)
@@ -180,6 +456,26 @@ def right_jacobian_inv(xi):
     The derivative of the logarithm of eq. (24) and of the De Casteljau legs (Section 3.2).
 
     It is the derivative of the logarithm: ``log(g exp(d)) = log(g) + J_r(log g)^-1 d + O(|d|^2)``.
+
+    Parameters
+    ----------
+    xi : (6,) array_like or casadi.SX/MX
+        Twist ``(omega, v)``: angular part first (rad/s), then linear (m/s).
+
+    Returns
+    -------
+    (6, 6) ndarray or casadi expression
+
+    Raises
+    ------
+    ValueError
+        Numeric input that is not a finite 6-vector (or whose angle is beyond 5.3e7 rad).
+
+    Examples
+    --------
+    >>> xi = np.array([0.3, -0.2, 0.5, 1.0, 0.5, -1.0])
+    >>> bool(np.allclose(right_jacobian_inv(xi) @ right_jacobian(xi), np.eye(6)))
+    True
     """
     omega, v = xi[:3], xi[3:]
     Ji = so3.right_jacobian_inv(omega)
@@ -200,32 +496,140 @@ def _permute_rows(x, what):
 
 def to_pin(xi):
     """A twist or wrench (6,), or a Jacobian (6, n), from our (omega, v) order (the paper's,
-    Section 2) to Pinocchio's (v, omega) order (rows permuted)."""
+    Section 2) to Pinocchio's (v, omega) order (rows permuted).
+
+    Parameters
+    ----------
+    xi : (6,) or (6, n) array_like, or casadi.SX/MX with 6 rows
+        In (omega, v) order.
+
+    Returns
+    -------
+    ndarray or casadi expression, the shape of ``xi``
+        In (v, omega) order.
+
+    Raises
+    ------
+    ValueError
+        Input without 6 rows, or with a non-finite entry.
+
+    Examples
+    --------
+    >>> to_pin([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+    array([4., 5., 6., 1., 2., 3.])
+    """
     return _permute_rows(xi, "to_pin")
 
 
 def from_pin(nu):
     """A twist or wrench (6,), or a Jacobian (6, n), from Pinocchio's (v, omega) order to ours
-    (the paper's, Section 2)."""
+    (the paper's, Section 2).
+
+    Parameters
+    ----------
+    nu : (6,) or (6, n) array_like, or casadi.SX/MX with 6 rows
+        In (v, omega) order (``pin.Motion.vector``, rows of ``pin.computeFrameJacobian``).
+
+    Returns
+    -------
+    ndarray or casadi expression, the shape of ``nu``
+        In (omega, v) order.
+
+    Raises
+    ------
+    ValueError
+        Input without 6 rows, or with a non-finite entry.
+
+    Examples
+    --------
+    >>> from_pin(to_pin([1.0, 2.0, 3.0, 4.0, 5.0, 6.0]))
+    array([1., 2., 3., 4., 5., 6.])
+    """
     return _permute_rows(nu, "from_pin")
 
 
 def operator_to_pin(A):
     """A 6x6 operator on twists (Ad, ad, a Jacobian of exp/log) from our order to Pinocchio's:
-    ``P A P`` with P the (omega, v) <-> (v, omega) permutation."""
+    ``P A P`` with P the (omega, v) <-> (v, omega) permutation.
+
+    Parameters
+    ----------
+    A : (6, 6) array_like or casadi.SX/MX
+        An operator on twists in (omega, v) order.
+
+    Returns
+    -------
+    (6, 6) ndarray or casadi expression
+        The same operator on (v, omega) twists.
+
+    Raises
+    ------
+    ValueError
+        Numeric input that is not a finite 6x6 matrix.
+
+    Examples
+    --------
+    >>> import pinocchio as pin
+    >>> g = exp([0.1, 0.2, 0.3, 1.0, 2.0, 3.0])
+    >>> bool(np.allclose(operator_to_pin(Ad(g)), pin.SE3(g).action))
+    True
+    """
     if isinstance(A, (ca.SX, ca.MX)):
         return _SWAP @ A @ _SWAP
     return _SWAP @ check_numeric(A, "mat6", "A") @ _SWAP
 
 
 def operator_from_pin(A):
-    """A 6x6 operator from Pinocchio's (v, omega) order to ours (the paper's eq. 3 layout)."""
+    """A 6x6 operator from Pinocchio's (v, omega) order to ours (the paper's eq. 3 layout).
+
+    Parameters
+    ----------
+    A : (6, 6) array_like or casadi.SX/MX
+        An operator on twists in (v, omega) order.
+
+    Returns
+    -------
+    (6, 6) ndarray or casadi expression
+        The same operator on (omega, v) twists (the permutation is its own inverse).
+
+    Raises
+    ------
+    ValueError
+        Numeric input that is not a finite 6x6 matrix.
+
+    Examples
+    --------
+    >>> A = np.arange(36.0).reshape(6, 6)
+    >>> bool(np.array_equal(operator_from_pin(operator_to_pin(A)), A))
+    True
+    """
     return operator_to_pin(A)
 
 
 def project(g) -> np.ndarray:
     """The pose with the rotation block replaced by the nearest rotation (``so3.project``), so
-    that a drifted matrix is again an element of SE(3) (Section 2)."""
+    that a drifted matrix is again an element of SE(3) (Section 2). Numeric only.
+
+    Parameters
+    ----------
+    g : (4, 4) array_like
+        A finite matrix whose rotation block may have drifted from SO(3).
+
+    Returns
+    -------
+    (4, 4) ndarray
+        ``[[so3.project(R), p], [0, 1]]`` (the last row is reset).
+
+    Raises
+    ------
+    ValueError
+        Input that is not a finite 4x4 matrix.
+
+    Examples
+    --------
+    >>> bool(np.allclose(project(1.01 * np.eye(4)), np.eye(4)))
+    True
+    """
     a = np.asarray(g, dtype=float)
     if a.shape != (4, 4) or not np.all(np.isfinite(a)):
         raise ValueError(f"g: expected a finite 4x4 pose, got shape {a.shape}")

@@ -1,11 +1,26 @@
 """The rotation group SO(3): hat/vee, exponential, principal logarithm and right Jacobians.
 
-Every function accepts CasADi SX/MX expressions (and returns an expression) or numbers (and
-returns float64 numpy arrays). Values and their first and second CasADi derivatives are exact at
-rotation angle 0 and accurate up to angle pi (see ``symse3._series``).
+Every function but :func:`project` accepts CasADi SX/MX expressions (and returns an
+expression) or numbers (and returns float64 numpy arrays): vectors as shape (3,), (3, 1) or
+(1, 3), matrices 3x3. Values and their first and second CasADi derivatives are exact at rotation
+angle 0 and accurate up to angle pi (see ``symse3._series``). Numeric input is checked: a wrong
+shape, a non-finite entry, or a matrix that is not a rotation (``R^T R = I``, ``det R = 1``
+within 1e-9) raises ValueError.
 
-Conventions (design.md): ``hat(w) @ s = w x s``; right Jacobian
+Conventions (docs/conventions.md): ``hat(w) @ s = w x s``; right Jacobian
 ``exp(w + d) = exp(w) exp(J_r(w) d) + O(|d|^2)``.
+
+Examples
+--------
+>>> import casadi as ca
+>>> R = exp([0.0, 0.0, np.pi / 2])           # numbers in, numpy out
+>>> bool(np.allclose(log(R), [0.0, 0.0, np.pi / 2]))
+True
+>>> w = ca.SX.sym("w", 3)                     # symbols in, a CasADi expression out
+>>> ca.Function("R", [w], [exp(w)])([0.0, 0.0, np.pi / 2]).full().round(12) + 0.0
+array([[ 0., -1.,  0.],
+       [ 1.,  0.,  0.],
+       [ 0.,  0.,  1.]])
 """
 
 from __future__ import annotations
@@ -39,6 +54,23 @@ def _skew(w):
 def hat(omega):
     """The skew matrix ``omega^`` with ``omega^ s = omega x s`` (paper, Section 2).
 
+    Parameters
+    ----------
+    omega : (3,) array_like or casadi.SX/MX
+        A 3-vector.
+
+    Returns
+    -------
+    (3, 3) ndarray or casadi expression
+        ``[[0, -w3, w2], [w3, 0, -w1], [-w2, w1, 0]]``.
+
+    Raises
+    ------
+    ValueError
+        Numeric input that is not a finite 3-vector.
+
+    Examples
+    --------
     >>> hat([1.0, 2.0, 3.0]) @ [0.0, 0.0, 1.0]
     array([ 2., -1.,  0.])
     """
@@ -49,6 +81,22 @@ def hat(omega):
 def vee(W):
     """The inverse of :func:`hat` (Section 2): ``vee(omega^) = omega`` (skew part of any W).
 
+    Parameters
+    ----------
+    W : (3, 3) array_like or casadi.SX/MX
+        A 3x3 matrix; only its skew part ``(W - W^T)/2`` is used.
+
+    Returns
+    -------
+    (3,) ndarray or (3, 1) casadi expression
+
+    Raises
+    ------
+    ValueError
+        Numeric input that is not a finite 3x3 matrix.
+
+    Examples
+    --------
     >>> vee(hat([1.0, 2.0, 3.0]))
     array([1., 2., 3.])
     """
@@ -59,6 +107,23 @@ def vee(W):
 def exp(omega):
     """Rodrigues' formula ``exp(omega^) = I + A omega^ + B omega^2`` (rotation geodesics, eq. 7).
 
+    Parameters
+    ----------
+    omega : (3,) array_like or casadi.SX/MX
+        Rotation vector (rad): axis times angle, ``|omega| <= 5.3e7``.
+
+    Returns
+    -------
+    (3, 3) ndarray or casadi expression
+        The rotation matrix.
+
+    Raises
+    ------
+    ValueError
+        Numeric input that is not a finite 3-vector (or beyond the angle range).
+
+    Examples
+    --------
     >>> exp([0.0, 0.0, np.pi / 2]).round(12) + 0.0  # (+ 0.0: no -0.0)
     array([[ 0., -1.,  0.],
            [ 1.,  0.,  0.],
@@ -142,6 +207,24 @@ def log(R):
     zero) the first axis component is made positive (see docs/conventions.md). The logarithm
     is not differentiable at exactly pi (|omega| has a kink there).
 
+    Parameters
+    ----------
+    R : (3, 3) array_like or casadi.SX/MX
+        A rotation matrix.
+
+    Returns
+    -------
+    (3,) ndarray or (3, 1) casadi expression
+        The rotation vector omega, ``|omega| <= pi``.
+
+    Raises
+    ------
+    ValueError
+        Numeric input that is not a finite 3x3 rotation (``R^T R = I``, ``det R = 1`` within
+        1e-9; :func:`project` repairs a drifted one).
+
+    Examples
+    --------
     >>> log(exp([0.3, -0.2, 0.1])).round(12)
     array([ 0.3, -0.2,  0.1])
     """
@@ -153,6 +236,24 @@ def log(R):
 def right_jacobian(omega):
     """``J_r(omega) = I - B omega^ + C omega^2``: ``exp(omega + d) = exp(omega) exp(J_r d)``.
 
+    The right Jacobian of the rotation exponential (to first order in d; paper Section 2).
+
+    Parameters
+    ----------
+    omega : (3,) array_like or casadi.SX/MX
+        Rotation vector (rad): axis times angle, ``|omega| <= 5.3e7``.
+
+    Returns
+    -------
+    (3, 3) ndarray or casadi expression
+
+    Raises
+    ------
+    ValueError
+        Numeric input that is not a finite 3-vector (or beyond the angle range).
+
+    Examples
+    --------
     >>> right_jacobian([0.0, 0.0, 0.0])
     array([[1., 0., 0.],
            [0., 1., 0.],
@@ -168,8 +269,24 @@ def right_jacobian(omega):
 def right_jacobian_inv(omega):
     """``J_r(omega)^-1 = I + omega^/2 + D omega^2``, D = 1/theta^2 - cot(theta/2)/(2 theta).
 
-    Finite for |omega| < 2 pi (in particular at pi).
+    Finite for |omega| < 2 pi (in particular at pi); the inverse of :func:`right_jacobian`.
 
+    Parameters
+    ----------
+    omega : (3,) array_like or casadi.SX/MX
+        Rotation vector (rad): axis times angle, ``|omega| <= 5.3e7``.
+
+    Returns
+    -------
+    (3, 3) ndarray or casadi expression
+
+    Raises
+    ------
+    ValueError
+        Numeric input that is not a finite 3-vector (or beyond the angle range).
+
+    Examples
+    --------
     >>> np.allclose(right_jacobian_inv([0.1, 2.0, -1.0]) @ right_jacobian([0.1, 2.0, -1.0]),
     ...             np.eye(3))
     True
@@ -186,7 +303,26 @@ def left_jacobian(omega):
 
     ``exp(omega + d) = exp(J_l d) exp(omega) + O(|d|^2)``.
 
-    It is also the matrix V of the SE(3) exponential, ``p = J_l(omega) v``.
+    It is also the matrix V of the SE(3) exponential, ``p = J_l(omega) v`` (Section 2).
+
+    Parameters
+    ----------
+    omega : (3,) array_like or casadi.SX/MX
+        Rotation vector (rad): axis times angle, ``|omega| <= 5.3e7``.
+
+    Returns
+    -------
+    (3, 3) ndarray or casadi expression
+
+    Raises
+    ------
+    ValueError
+        Numeric input that is not a finite 3-vector (or beyond the angle range).
+
+    Examples
+    --------
+    >>> bool(np.allclose(left_jacobian([0.3, 0.1, -0.2]), right_jacobian([-0.3, -0.1, 0.2])))
+    True
     """
     W = _skew(omega)
     t = ca.dot(omega, omega)
@@ -196,7 +332,28 @@ def left_jacobian(omega):
 
 @dual("rotvec")
 def left_jacobian_inv(omega):
-    """``J_l(omega)^-1 = I - omega^/2 + D omega^2``."""
+    """``J_l(omega)^-1 = I - omega^/2 + D omega^2``, the inverse of :func:`left_jacobian`.
+
+    Parameters
+    ----------
+    omega : (3,) array_like or casadi.SX/MX
+        Rotation vector (rad): axis times angle, ``|omega| <= 5.3e7``.
+
+    Returns
+    -------
+    (3, 3) ndarray or casadi expression
+
+    Raises
+    ------
+    ValueError
+        Numeric input that is not a finite 3-vector (or beyond the angle range).
+
+    Examples
+    --------
+    >>> w = [0.3, 0.1, -0.2]
+    >>> bool(np.allclose(left_jacobian_inv(w) @ left_jacobian(w), np.eye(3)))
+    True
+    """
     W = _skew(omega)
     t = ca.dot(omega, omega)
     (D,) = coefficients(t, "D")
@@ -205,7 +362,29 @@ def left_jacobian_inv(omega):
 
 @dual("rot")
 def angle(R):
-    """The rotation angle theta in [0, pi] of R (accurate also near 0 and pi)."""
+    """The rotation angle theta in [0, pi] of R (accurate also near 0 and pi), ``|log(R)|``.
+
+    Parameters
+    ----------
+    R : (3, 3) array_like or casadi.SX/MX
+        A rotation matrix.
+
+    Returns
+    -------
+    float or (1, 1) casadi expression
+        The angle in rad.
+
+    Raises
+    ------
+    ValueError
+        Numeric input that is not a finite 3x3 rotation (``R^T R = I``, ``det R = 1`` within
+        1e-9; :func:`project` repairs a drifted one).
+
+    Examples
+    --------
+    >>> round(angle(exp([0.0, 0.5, 0.0])), 12)
+    0.5
+    """
     w = vee(R)
     return _angle(ca.sqrt(ca.dot(w, w)), 0.5 * (ca.trace(R) - 1))
 
@@ -215,6 +394,23 @@ def project(R) -> np.ndarray:
 
     Numeric only: for users whose integrated or measured rotation has left SO(3).
 
+    Parameters
+    ----------
+    R : (3, 3) array_like
+        A finite matrix (any, typically a rotation that drifted).
+
+    Returns
+    -------
+    (3, 3) ndarray
+        The rotation ``U diag(1, 1, det(U V^T)) V^T`` from the SVD ``R = U S V^T``.
+
+    Raises
+    ------
+    ValueError
+        Input that is not a finite 3x3 matrix.
+
+    Examples
+    --------
     >>> np.allclose(project(1.01 * np.eye(3)), np.eye(3))
     True
     """
