@@ -3,7 +3,7 @@ geodesics (paper Section 2, eqs. 4-10, Propositions 1 and 2).
 
 A constant symmetric nondegenerate 6x6 matrix M defines the left-invariant (pseudo-)metric
 ``<X, Y> = X^T M Y`` on body twists (eq. 4). Everything is expressed on the Lie algebra, in the
-basis A_1..A_6 of twists ``(omega, v)`` (rotation first, design.md):
+basis A_1..A_6 of twists ``(omega, v)`` (rotation first, docs/conventions.md):
 
 * Levi-Civita connection (Prop. 1, eq. 10, valid for any constant M, not only M_dg):
   ``nabla_X Y = 1/2 ([X, Y] - M^-1 (coad(X) M Y + coad(Y) M X))`` with ``coad(X) = ad_X^T``
@@ -15,6 +15,15 @@ basis A_1..A_6 of twists ``(omega, v)`` (rotation first, design.md):
 
 Theory and conventions: docs/metric.md. Every method accepts CasADi SX/MX (returns an
 expression) or numbers (returns float64 numpy) through ``symse3._dual``.
+
+Examples
+--------
+>>> m = double_geodesic()                       # M_dg = I
+>>> X = [0.0, 0.0, 1.0, 1.0, 0.0, 0.0]          # spinning about z while moving along body x
+>>> m.euler_poincare(X) + 0.0                   # the body velocity turns: Xdot = coad(X) X
+array([ 0.,  0.,  0.,  0., -1.,  0.])
+>>> m.geodesic(np.eye(4), X, 2.0)[:3, 3]        # the spatial path is a straight line
+array([2., 0., 0.])
 """
 
 from __future__ import annotations
@@ -42,6 +51,13 @@ def structure_constants() -> np.ndarray:
     Computed from the matrix commutator ``hat(A_i) hat(A_j) - hat(A_j) hat(A_i)`` of the basis
     twists (unit vectors in (omega, v) order), independently of ``se3.ad`` (Section 2.2).
 
+    Returns
+    -------
+    (6, 6, 6) ndarray
+        ``c[i, j, k]``, indices in (omega, v) order.
+
+    Examples
+    --------
     >>> c = structure_constants()
     >>> float(c[0, 1, 2]), float(c[0, 4, 5]), bool(c[3, 4].any())  # [w1,w2]=w3, [w1,v2]=v3
     (1.0, 1.0, False)
@@ -75,6 +91,18 @@ class Metric:
     ``M``, ``Minv``, ``is_positive_definite`` and ``structure`` ('double_geodesic',
     'ad_invariant' or None), which selects the closed-form geodesics.
 
+    Parameters
+    ----------
+    M : (6, 6) array_like
+        Symmetric, nondegenerate (smallest singular value at least 1e-12 of the largest).
+
+    Raises
+    ------
+    ValueError
+        M not a finite 6x6 matrix, not symmetric (within 1e-12 relative) or degenerate.
+
+    Examples
+    --------
     >>> g = double_geodesic(2.0, 1.0)
     >>> g.inner([1, 0, 0, 0, 0, 0], [1, 0, 0, 1, 0, 0]), g.structure
     (2.0, 'double_geodesic')
@@ -147,23 +175,105 @@ class Metric:
 
     def function(self, name: str) -> ca.Function:
         """The cached casadi.Function behind a method (``"connection"``, ``"curvature"``,
-        ``"euler_poincare"``, ...), for derivatives, ``map`` or code generation."""
+        ``"euler_poincare"``, ...), for derivatives, ``map`` or code generation.
+
+        Parameters
+        ----------
+        name : str
+            One of ``"inner"``, ``"energy"``, ``"connection"``, ``"euler_poincare"``,
+            ``"covariant_acceleration"``, ``"covariant_derivative"``, ``"curvature"``,
+            ``"momentum"``.
+
+        Returns
+        -------
+        casadi.Function
+            Inputs as the method's arguments (6x1 twists, 4x4 poses), dense outputs.
+
+        Raises
+        ------
+        KeyError
+            An unknown name.
+
+        Examples
+        --------
+        >>> f = double_geodesic().function("connection")
+        >>> f.size_in(0), f.size_out(0)
+        ((6, 1), (6, 1))
+        """
         return self._fns[name].function()
 
     # -- public API ---------------------------------------------------------------------------
 
     def inner(self, X, Y):
-        """``<X, Y> = X^T M Y`` (eq. 4)."""
+        """``<X, Y> = X^T M Y`` (eq. 4).
+
+        Parameters
+        ----------
+        X, Y : (6,) array_like or casadi.SX/MX
+            Twists (omega, v).
+
+        Returns
+        -------
+        float or casadi expression
+
+        Raises
+        ------
+        ValueError
+            Numeric input that is not a finite 6-vector.
+
+        Examples
+        --------
+        >>> double_geodesic(2.0, 1.0).inner([1, 0, 0, 0, 0, 0], [1, 0, 0, 1, 0, 0])
+        2.0
+        """
         return self._fns["inner"](X, Y)
 
     def energy(self, X):
-        """Kinetic energy ``1/2 X^T M X`` of the body twist X (eq. 4)."""
+        """Kinetic energy ``1/2 X^T M X`` of the body twist X (eq. 4).
+
+        Parameters
+        ----------
+        X : (6,) array_like or casadi.SX/MX
+            body twist (omega, v) (rad/s, m/s).
+
+        Returns
+        -------
+        float or casadi expression
+            ``1/2 X^T M X`` (J for an inertia M).
+
+        Raises
+        ------
+        ValueError
+            Numeric input that is not a finite 6-vector.
+
+        Examples
+        --------
+        >>> double_geodesic(2.0, 1.0).energy([1, 0, 0, 0, 0, 3])
+        5.5
+        """
         return self._fns["energy"](X)
 
     def connection(self, X, Y):
         """Levi-Civita connection ``nabla_X Y`` on left-invariant fields (Prop. 1, eq. 10):
         ``1/2 ([X, Y] - M^-1 (coad(X) M Y + coad(Y) M X))``, for any constant M.
 
+        Parameters
+        ----------
+        X, Y : (6,) array_like or casadi.SX/MX
+            Left-invariant fields, as twists (omega, v).
+
+        Returns
+        -------
+        (6,) ndarray or (6, 1) casadi expression
+            ``nabla_X Y`` in (omega, v) order.
+
+        Raises
+        ------
+        ValueError
+            Numeric input that is not a finite 6-vector.
+
+        Examples
+        --------
         >>> double_geodesic().connection([0, 0, 1, 0, 0, 0], [0, 0, 0, 1, 0, 0])
         array([0., 0., 0., 0., 1., 0.])
         """
@@ -172,7 +282,20 @@ class Metric:
     def christoffel(self) -> np.ndarray:
         """``G[i, j, k] = Gamma_ij^k`` with ``nabla_{A_i} A_j = Gamma_ij^k A_k`` (eq. 8), from
         the formula after eq. 8:
-        ``Gamma_ij^k = 1/2 M^kl (c_lj^m M_mi + c_li^m M_mj + c_ij^m M_ml)``."""
+        ``Gamma_ij^k = 1/2 M^kl (c_lj^m M_mi + c_li^m M_mj + c_ij^m M_ml)``.
+
+        Returns
+        -------
+        (6, 6, 6) ndarray
+            ``G[i, j, k]``, indices in (omega, v) order.
+
+        Examples
+        --------
+        >>> G, m = double_geodesic().christoffel(), double_geodesic()
+        >>> e = np.eye(6)
+        >>> bool(np.allclose(G[2, 3], m.connection(e[2], e[3])))
+        True
+        """
         c, M = structure_constants(), self.M
         inner = (np.einsum("ljm,mi->ijl", c, M) + np.einsum("lim,mj->ijl", c, M)
                  + np.einsum("ijm,ml->ijl", c, M))
@@ -182,6 +305,25 @@ class Metric:
         """``Xdot`` from the Euler-Poincare equations ``M Xdot = coad(X) M X + f`` (Prop. 2), f a
         body wrench (torque, force); f = None means f = 0 (geodesics).
 
+        Parameters
+        ----------
+        X : (6,) array_like or casadi.SX/MX
+            body twist (omega, v) (rad/s, m/s).
+        f : (6,) array_like or casadi.SX/MX, optional
+            Body wrench (torque, force); None for 0.
+
+        Returns
+        -------
+        (6,) ndarray or (6, 1) casadi expression
+            ``Xdot = M^-1 (coad(X) M X + f)``.
+
+        Raises
+        ------
+        ValueError
+            Numeric input that is not a finite 6-vector.
+
+        Examples
+        --------
         >>> ad_invariant().euler_poincare([1, 2, 3, 4, 5, 6])   # screw motions: Xdot = 0
         array([0., 0., 0., 0., 0., 0.])
         """
@@ -191,23 +333,109 @@ class Metric:
 
     def covariant_acceleration(self, X, Xdot):
         """``Xdot + nabla_X X``: the body representative of ``nabla_gdot gdot`` along a curve with
-        body twist X(t) (Appendix, eq. A2); zero exactly on geodesics."""
+        body twist X(t) (Appendix, eq. A2); zero exactly on geodesics.
+
+        Parameters
+        ----------
+        X, Xdot : (6,) array_like or casadi.SX/MX
+            Body twist (omega, v) and its time derivative.
+
+        Returns
+        -------
+        (6,) ndarray or (6, 1) casadi expression
+
+        Raises
+        ------
+        ValueError
+            Numeric input that is not a finite 6-vector.
+
+        Examples
+        --------
+        >>> m = double_geodesic()
+        >>> X = np.array([0.1, 0.2, 0.3, 1.0, 0.0, 0.0])
+        >>> bool(np.allclose(m.covariant_acceleration(X, m.euler_poincare(X)), 0.0))
+        True
+        """
         return self._fns["covariant_acceleration"](X, Xdot)
 
     def covariant_derivative(self, X, Y, Ydot):
         """``Ydot + nabla_X Y``: the body representative of ``nabla_gdot (g Y(t))`` along a curve g
-        with body twist X (eq. 8 with time-dependent coefficients, as in the proof of Prop. 2)."""
+        with body twist X (eq. 8 with time-dependent coefficients, as in the proof of Prop. 2).
+
+        Parameters
+        ----------
+        X : (6,) array_like or casadi.SX/MX
+            Body twist (omega, v) of the curve.
+        Y, Ydot : (6,) array_like or casadi.SX/MX
+            The field along the curve (body coordinates) and its time derivative.
+
+        Returns
+        -------
+        (6,) ndarray or (6, 1) casadi expression
+
+        Raises
+        ------
+        ValueError
+            Numeric input that is not a finite 6-vector.
+
+        Examples
+        --------
+        >>> m, X = double_geodesic(), np.array([0.1, 0.2, 0.3, 1.0, 0.0, 0.0])
+        >>> bool(np.allclose(m.covariant_derivative(X, X, np.zeros(6)), m.connection(X, X)))
+        True
+        """
         return self._fns["covariant_derivative"](X, Y, Ydot)
 
     def curvature(self, X, Y, Z):
         """Riemann curvature ``R(X, Y) Z = nabla_X nabla_Y Z - nabla_Y nabla_X Z - nabla_[X,Y] Z``
         of left-invariant fields (the R of Theorem 1). With this sign the sectional curvature is
         ``K(X, Y) = <R(X, Y) Y, X> / (<X, X><Y, Y> - <X, Y>^2)`` (see :meth:`sectional_curvature`).
+
+        Parameters
+        ----------
+        X, Y, Z : (6,) array_like or casadi.SX/MX
+            Twists (omega, v).
+
+        Returns
+        -------
+        (6,) ndarray or (6, 1) casadi expression
+
+        Raises
+        ------
+        ValueError
+            Numeric input that is not a finite 6-vector.
+
+        Examples
+        --------
+        >>> e = np.eye(6)
+        >>> double_geodesic().curvature(e[3], e[4], e[4])    # translations are flat
+        array([0., 0., 0., 0., 0., 0.])
         """
         return self._fns["curvature"](X, Y, Z)
 
     def sectional_curvature(self, X, Y):
-        """``K(X, Y) = <R(X, Y) Y, X> / (<X, X> <Y, Y> - <X, Y>^2)`` of the plane span(X, Y)."""
+        """``K(X, Y) = <R(X, Y) Y, X> / (<X, X> <Y, Y> - <X, Y>^2)`` of the plane span(X, Y).
+
+        Parameters
+        ----------
+        X, Y : (6,) array_like or casadi.SX/MX
+            Twists (omega, v) spanning the plane.
+
+        Returns
+        -------
+        float or casadi expression
+
+        Raises
+        ------
+        ValueError
+            Numeric X, Y that are not finite 6-vectors or span a degenerate plane.
+
+        Examples
+        --------
+        >>> e = np.eye(6)
+        >>> round(double_geodesic().sectional_curvature(e[0], e[1]), 12)   # SO(3): K = 1/4
+        0.25
+        """
         num = self.inner(self.curvature(X, Y, Y), X)
         den = self.inner(X, X) * self.inner(Y, Y) - self.inner(X, Y) ** 2
         if not is_symbolic(num) and abs(den) <= 1e-14 * (abs(self.inner(X, X) * self.inner(Y, Y))):
@@ -216,7 +444,34 @@ class Metric:
 
     def momentum(self, g, X):
         """Spatial momentum ``Ad_g^-T M X = Ad*_{g^-1} (M X)`` (eq. 11): constant along geodesics
-        (Noether's theorem for the left-invariant metric), ``d/dt = Ad_g^-T f`` in general."""
+        (Noether's theorem for the left-invariant metric), ``d/dt = Ad_g^-T f`` in general.
+
+        Parameters
+        ----------
+        g : (4, 4) array_like or casadi.SX/MX
+            Pose.
+        X : (6,) array_like or casadi.SX/MX
+            body twist (omega, v) (rad/s, m/s).
+
+        Returns
+        -------
+        (6,) ndarray or (6, 1) casadi expression
+            Spatial momentum (angular, linear).
+
+        Raises
+        ------
+        ValueError
+            Numeric g that is not a pose, or X that is not a finite 6-vector.
+
+        Examples
+        --------
+        >>> m = rigid_body(2.0, [0.1, 0.2, 0.3], [0.0, 0.0, 0.1])
+        >>> X0 = np.array([1.0, 0.5, 0.0, 0.0, 0.0, 1.0])
+        >>> a = m.momentum(m.geodesic(np.eye(4), X0, 0.0), X0)
+        >>> b = m.momentum(m.geodesic(np.eye(4), X0, 0.5), m.geodesic_twist(X0, 0.5))
+        >>> bool(np.allclose(a, b, atol=1e-9))
+        True
+        """
         return self._fns["momentum"](g, X)
 
     # -- geodesics ----------------------------------------------------------------------------
@@ -234,6 +489,39 @@ class Metric:
           count is doubled until two solutions differ by less than ``15 tol`` (so the estimated
           error of the returned one is below ``tol``); ``steps=N`` uses N steps over
           ``[0, max |t|]``. For symbolic input ``steps`` defaults to 128 (fixed).
+
+        Parameters
+        ----------
+        g0 : (4, 4) array_like or casadi.SX/MX
+            Initial pose.
+        X0 : (6,) array_like or casadi.SX/MX
+            Initial body twist (omega, v) (rad/s, m/s).
+        t : float, (n,) array_like or casadi scalar
+            Time(s), of any sign (s).
+        method : {"auto", "rkmk4"}
+            ``"auto"``: closed forms for M_dg and M_Ad, RKMK4 otherwise.
+        steps : int, optional
+            Fixed number of RKMK4 steps (default: adaptive to ``tol``; 128 for symbols).
+        tol : float
+            Target error of the adaptive RKMK4.
+
+        Returns
+        -------
+        (4, 4) or (n, 4, 4) ndarray, or (4, 4) casadi expression
+            The pose(s) at t.
+
+        Raises
+        ------
+        ValueError
+            Invalid g0, X0, t, method or steps, a non-finite solution, or an adaptive
+            integration that does not reach ``tol``.
+
+        Examples
+        --------
+        >>> m = double_geodesic()
+        >>> m.geodesic(np.eye(4), [0, 0, 1.0, 1.0, 0, 0], [0.0, 1.0])[:, :3, 3]   # a straight line
+        array([[0., 0., 0.],
+               [1., 0., 0.]])
         """
         return self._geodesic(g0, X0, t, method, steps, tol)[0]
 
@@ -241,7 +529,30 @@ class Metric:
         """The body twist ``g^-1 gdot`` along :meth:`geodesic` (independent of g0): X0 for M_Ad,
         ``(omega0, exp(-t omega0^) v0)`` for M_dg (the body velocity turns so that the spatial
         velocity ``R v`` stays ``R0 v0``), the Euler-Poincare solution otherwise.
-        Returns (6,) for a float t, (n, 6) for n times."""
+        Returns (6,) for a float t, (n, 6) for n times.
+
+        Parameters
+        ----------
+        X0 : (6,) array_like or casadi.SX/MX
+            Initial body twist (omega, v) (rad/s, m/s).
+        t, method, steps, tol
+            As :meth:`geodesic`.
+
+        Returns
+        -------
+        (6,) or (n, 6) ndarray, or (6, 1) casadi expression
+            Body twists (omega, v) at t.
+
+        Raises
+        ------
+        ValueError
+            As :meth:`geodesic`.
+
+        Examples
+        --------
+        >>> ad_invariant().geodesic_twist([0, 0, 1.0, 1.0, 0, 0], 2.0)   # screw motions: constant
+        array([0., 0., 1., 1., 0., 0.])
+        """
         return self._geodesic(np.eye(4) if not is_symbolic(X0, t) else ca.DM.eye(4), X0, t,
                               method, steps, tol)[1]
 
@@ -406,14 +717,57 @@ def _closed_function(structure) -> ca.Function:
 
 def double_geodesic(alpha=1.0, beta=1.0) -> Metric:
     """The double-geodesic metric ``M_dg = diag(alpha I, beta I)`` (eq. 6), alpha, beta > 0: the
-    product metric of SO(3) (bi-invariant) and R^3 (Euclidean)."""
+    product metric of SO(3) (bi-invariant) and R^3 (Euclidean).
+
+    Parameters
+    ----------
+    alpha, beta : float
+        Positive weights of rotation and translation.
+
+    Returns
+    -------
+    Metric
+        With ``structure == "double_geodesic"``.
+
+    Raises
+    ------
+    ValueError
+        alpha or beta not a positive finite number.
+
+    Examples
+    --------
+    >>> double_geodesic(2.0, 1.0).M.diagonal()
+    array([2., 2., 2., 1., 1., 1.])
+    """
     alpha, beta = _positive(alpha, "alpha"), _positive(beta, "beta")
     return Metric(np.diag([alpha] * 3 + [beta] * 3))
 
 
 def ad_invariant(alpha=1.0, beta=1.0) -> Metric:
     """The Ad-invariant pseudo-metric ``M_Ad = [[alpha I, beta I], [beta I, 0]]`` (eq. 5), beta
-    != 0 (Killing + Klein forms). Indefinite; its geodesics are the screw motions g0 exp(t X)."""
+    != 0 (Killing + Klein forms). Indefinite; its geodesics are the screw motions g0 exp(t X).
+
+    Parameters
+    ----------
+    alpha, beta : float
+        Weights of the Killing and Klein forms; beta nonzero.
+
+    Returns
+    -------
+    Metric
+        With ``structure == "ad_invariant"``, ``is_positive_definite`` False.
+
+    Raises
+    ------
+    ValueError
+        alpha or beta not finite, or beta = 0.
+
+    Examples
+    --------
+    >>> m = ad_invariant()
+    >>> m.structure, m.is_positive_definite
+    ('ad_invariant', False)
+    """
     alpha, beta = (float(check_numeric(a, "scalar", n)[0, 0])
                    for a, n in ((alpha, "alpha"), (beta, "beta")))
     if beta == 0:
@@ -429,6 +783,32 @@ def rigid_body(mass, inertia, com) -> Metric:
 
     ``M = [[I_c - m c^ c^, m c^], [-m c^, m I]]``, i.e. ``1/2 X^T M X = 1/2 m |v + omega x c|^2
     + 1/2 omega^T I_c omega``. Non-diagonal for ``com != 0``; positive definite.
+
+    Parameters
+    ----------
+    mass : float
+        Positive mass (kg).
+    inertia : (3, 3) or (3,) array_like
+        Rotational inertia about the centre of mass (kg m^2), symmetric positive definite, or its
+        principal moments.
+    com : (3,) array_like
+        Centre of mass in body coordinates (m).
+
+    Returns
+    -------
+    Metric
+        The 6x6 spatial inertia in (omega, v) order.
+
+    Raises
+    ------
+    ValueError
+        A non-positive mass, an inertia that is not symmetric positive definite, or com not a
+        finite 3-vector.
+
+    Examples
+    --------
+    >>> rigid_body(2.0, [0.1, 0.2, 0.3], [0.0, 0.0, 0.0]).M.diagonal()
+    array([0.1, 0.2, 0.3, 2. , 2. , 2. ])
     """
     m = _positive(mass, "mass")
     Ic = np.asarray(inertia, dtype=float)
