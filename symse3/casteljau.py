@@ -34,6 +34,14 @@ CasADi forward derivative (``jtimes``) of the twist. Numeric evaluation over arr
 The construction needs principal logarithms: each leg of the control polygon must rotate by
 less than pi (then so do the legs of the intermediate polygons, see ``_check_legs``). Numeric
 boundary data that violate this raise ValueError; split the motion with :func:`spline`.
+
+Examples
+--------
+>>> g0, gf = np.eye(4), se3.exp([0.0, 0.0, 1.0, 1.0, 0.0, 0.0])
+>>> rest = np.zeros(6)                                   # rest to rest, T = 2 s
+>>> c = cubic(g0, rest, gf, rest, "double_geodesic", T=2.0)
+>>> bool(np.allclose(c.pose(2.0), gf)), c.twist(1.0)[:3].round(12) + 0.0  # omega (rad/s)
+(True, array([0.  , 0.  , 0.75]))
 """
 
 from __future__ import annotations
@@ -231,6 +239,24 @@ def cubic_function(structure: str) -> ca.Function:
     boundary data as run-time inputs (a trajectory generator for a C control loop). It does not
     check the data: keep the legs of the control polygon below a rotation of pi.
 
+    Parameters
+    ----------
+    structure : {"screw", "double_geodesic"}
+        As :func:`cubic`.
+
+    Returns
+    -------
+    casadi.Function
+        Inputs ``t`` (1x1), ``g0`` (4x4), ``X0`` (6x1), ``gf`` (4x4), ``Xf`` (6x1), ``T``
+        (1x1); outputs ``pose`` (4x4), ``twist`` and ``acceleration`` (6x1, (omega, v)).
+
+    Raises
+    ------
+    ValueError
+        An unknown structure.
+
+    Examples
+    --------
     >>> import numpy as np
     >>> f = cubic_function("screw")
     >>> g, X, A = f(0.0, np.eye(4), [0, 0, 1, 1, 0, 0], np.eye(4), [0, 0, 1, 1, 0, 0], 2.0)
@@ -271,6 +297,22 @@ class Curve:
     evaluates the cached per-structure segment Function on them (no symbolic work per curve);
     once it has been evaluated at ``_FOLD_ABOVE`` points in all, ``function`` is built with the
     data folded in as constants (about 50 ms once, then about 20 times faster per point).
+    Made by :func:`cubic` and :func:`spline`, not by hand.
+
+    Attributes
+    ----------
+    structure : str
+        ``"screw"`` or ``"double_geodesic"``.
+    t0, T : float
+        Start time and duration (s): the curve is defined on ``[t0, t0 + T]``.
+    params : list of casadi symbols
+        The free symbols of symbolic boundary data.
+
+    Examples
+    --------
+    >>> c = cubic(np.eye(4), np.zeros(6), np.eye(4), np.zeros(6), "double_geodesic")
+    >>> c, c.pose(0.5).shape, c.twist([0.0, 0.5]).shape
+    (Curve('double_geodesic', t in [0.0, 1.0]), (4, 4), (2, 6))
     """
 
     def __init__(self, structure: str, t0: float, T: float, build, params=(), segments=None):
@@ -286,7 +328,14 @@ class Curve:
 
     @property
     def function(self) -> ca.Function:
-        """``Function('curve', [t, *params], [pose, twist, acceleration])``, built once."""
+        """``Function('curve', [t, *params], [pose, twist, acceleration])``, built once.
+
+        Returns
+        -------
+        casadi.Function
+            ``t`` (1x1) and the params in; ``pose`` (4x4), ``twist``, ``acceleration`` (6x1,
+            (omega, v)) out: for ``map``, derivatives or code generation.
+        """
         if self._function is None:
             sym = ca.MX if any(isinstance(p, ca.MX) for p in self.params) else ca.SX
             t = sym.sym("t")
@@ -300,7 +349,31 @@ class Curve:
 
     def evaluate(self, t):
         """``(pose, twist, acceleration)`` at numeric times t from one evaluation:
-        ``(4, 4), (6,), (6,)`` for a float, ``(n, 4, 4), (n, 6), (n, 6)`` for n times."""
+        ``(4, 4), (6,), (6,)`` for a float, ``(n, 4, 4), (n, 6), (n, 6)`` for n times.
+
+        Parameters
+        ----------
+        t : float or (n,) array_like
+            Times in ``[t0, t0 + T]`` (s).
+
+        Returns
+        -------
+        tuple of ndarray
+            Pose, body twist (omega, v) (rad/s, m/s) and its time derivative.
+
+        Raises
+        ------
+        ValueError
+            Symbolic boundary data, times that are not finite or outside the domain, or a
+            non-finite value.
+
+        Examples
+        --------
+        >>> c = cubic(np.eye(4), np.zeros(6), se3.exp([0, 0, 1, 1, 0, 0]), np.zeros(6), "screw")
+        >>> g, X, A = c.evaluate([0.0, 0.5, 1.0])
+        >>> g.shape, X.shape, A.shape
+        ((3, 4, 4), (3, 6), (3, 6))
+        """
         if self.params:
             raise ValueError("the boundary data of this curve are symbolic: evaluate it at a "
                              "symbol t, or call curve.function with values for curve.params")
@@ -342,15 +415,63 @@ class Curve:
         return self.evaluate(t)[which]
 
     def pose(self, t):
-        """The pose g(t), 4x4."""
+        """The pose g(t), 4x4.
+
+        Parameters
+        ----------
+        t : float, (n,) array_like or casadi.SX/MX
+            Time(s) in ``[t0, t0 + T]`` (s), or a symbol.
+
+        Returns
+        -------
+        (4, 4) or (n, 4, 4) ndarray, or a casadi expression for a symbolic t
+            The pose.
+
+        Raises
+        ------
+        ValueError
+            As :meth:`evaluate`.
+        """
         return self._evaluate(t, 0)
 
     def twist(self, t):
-        """The body twist ``vee(g(t)^-1 dg/dt)`` = (omega, v), exact (CasADi AD)."""
+        """The body twist ``vee(g(t)^-1 dg/dt)`` = (omega, v), exact (CasADi AD).
+
+        Parameters
+        ----------
+        t : float, (n,) array_like or casadi.SX/MX
+            Time(s) in ``[t0, t0 + T]`` (s), or a symbol.
+
+        Returns
+        -------
+        (6,) or (n, 6) ndarray, or a casadi expression for a symbolic t
+            The twist, (omega, v) in rad/s, m/s.
+
+        Raises
+        ------
+        ValueError
+            As :meth:`evaluate`.
+        """
         return self._evaluate(t, 1)
 
     def acceleration(self, t):
-        """The time derivative of the body twist, exact (CasADi AD)."""
+        """The time derivative of the body twist, exact (CasADi AD).
+
+        Parameters
+        ----------
+        t : float, (n,) array_like or casadi.SX/MX
+            Time(s) in ``[t0, t0 + T]`` (s), or a symbol.
+
+        Returns
+        -------
+        (6,) or (n, 6) ndarray, or a casadi expression for a symbolic t
+            The acceleration, (omega, v) in rad/s^2, m/s^2.
+
+        Raises
+        ------
+        ValueError
+            As :meth:`evaluate`.
+        """
         return self._evaluate(t, 2)
 
 
@@ -402,13 +523,30 @@ def cubic(g0, X0, gf, Xf, structure: str, T=1.0) -> Curve:
 
     Parameters
     ----------
-    g0, gf : (4, 4) poses at t = 0 and t = T.
-    X0, Xf : (6,) body twists ``g^-1 dg/dt = (omega, v)`` at t = 0 and t = T (time units of t).
-    structure : "screw" (Ad-invariant metric, screw-motion geodesics) or "double_geodesic"
-        (SO(3) x R^3: rotation geodesics and straight lines; translational control points from
-        the spatial velocities ``R0 v0``, ``Rf vf``).
-    T : duration > 0. The control points are ``g1 = Exp_{g0}(T X0 / 3)``,
+    g0, gf : (4, 4) array_like or casadi.SX/MX
+        Poses at t = 0 and t = T.
+    X0, Xf : (6,) array_like or casadi.SX/MX
+        Body twists ``g^-1 dg/dt = (omega, v)`` at t = 0 and t = T (rad/s, m/s in the time
+        units of t).
+    structure : {"screw", "double_geodesic"}
+        ``"screw"``: Ad-invariant metric, screw-motion geodesics; ``"double_geodesic"``:
+        SO(3) x R^3, rotation geodesics and straight lines, translational control points from
+        the spatial velocities ``R0 v0``, ``Rf vf``.
+    T : float or casadi scalar
+        Duration > 0 (s). The control points are ``g1 = Exp_{g0}(T X0 / 3)``,
         ``g2 = Exp_{gf}(-T Xf / 3)``.
+
+    Returns
+    -------
+    Curve
+        On [0, T]: ``pose(t)`` (4, 4), ``twist(t)`` and ``acceleration(t)`` (6,) in (omega, v)
+        order; (n, 4, 4) and (n, 6) for n times.
+
+    Raises
+    ------
+    ValueError
+        An unknown structure; numeric data that are not poses / finite 6-vectors; T <= 0; a leg
+        of the control polygon that rotates by pi or more (use :func:`spline`).
 
     Examples
     --------
@@ -448,6 +586,30 @@ def spline(poses, twists, times, structure: str) -> Curve:
     with duration ``times[i+1] - times[i]``; poses and body twists are continuous at the knots,
     the acceleration in general is not. Numeric data only.
 
+    Parameters
+    ----------
+    poses : sequence of n (4, 4) array_like
+        Waypoint poses.
+    twists : sequence of n (6,) array_like, or (n, 6) array_like
+        Body twists (omega, v) at the waypoints.
+    times : (n,) array_like
+        Strictly increasing knot times (s), n >= 2.
+    structure : {"screw", "double_geodesic"}
+        As :func:`cubic`.
+
+    Returns
+    -------
+    Curve
+        On ``[times[0], times[-1]]``.
+
+    Raises
+    ------
+    ValueError
+        Lengths that differ, times not strictly increasing, invalid poses or twists, or a leg
+        of a segment's control polygon that rotates by pi or more.
+
+    Examples
+    --------
     >>> import numpy as np
     >>> g = [np.eye(4), se3.exp([0, 0, 0.5, 1, 0, 0]), se3.exp([0, 0, 1.0, 2, 0, 0])]
     >>> s = spline(g, np.tile([0, 0, 0.5, 1, 0, 0], (3, 1)), [0.0, 1.0, 2.0], "screw")
@@ -514,7 +676,15 @@ class SampledCurve:
     """A continuous piecewise screw motion: ``g(t_k + s) = poses[k] exp(s twists[k])``.
 
     ``times`` (K+1,), ``poses`` (K+1, 4, 4) = the sampled curve, ``twists`` (K, 6) the constant
-    body twists held on ``[times[k], times[k+1]]``.
+    body twists held on ``[times[k], times[k+1]]`` (rad/s, m/s). Made by
+    :func:`sample_and_hold`.
+
+    Examples
+    --------
+    >>> c = cubic(np.eye(4), np.zeros(6), se3.exp([0, 0, 1, 1, 0, 0]), np.zeros(6), "screw")
+    >>> sh = sample_and_hold(c, 0.5)
+    >>> sh.times, sh.poses.shape, sh.twists.shape
+    (array([0. , 0.5, 1. ]), (3, 4, 4), (2, 6))
     """
 
     times: np.ndarray
@@ -533,7 +703,22 @@ class SampledCurve:
         return ts, k
 
     def pose(self, t):
-        """The piecewise screw motion at t (eq. 25): (4, 4) or (n, 4, 4)."""
+        """The piecewise screw motion at t (eq. 25): (4, 4) or (n, 4, 4).
+
+        Parameters
+        ----------
+        t : float or (n,) array_like
+            Times in ``[times[0], times[-1]]`` (s).
+
+        Returns
+        -------
+        (4, 4) or (n, 4, 4) ndarray
+
+        Raises
+        ------
+        ValueError
+            Times that are not finite or outside the domain.
+        """
         ts, k = self._index(t)
         tt, kk = np.atleast_1d(ts), np.atleast_1d(k)
         n = tt.size
@@ -544,7 +729,23 @@ class SampledCurve:
         return out[0] if ts.ndim == 0 else out
 
     def twist(self, t):
-        """The held body twist V_k at t (right-continuous; the last one at the end time)."""
+        """The held body twist V_k at t (right-continuous; the last one at the end time).
+
+        Parameters
+        ----------
+        t : float or (n,) array_like
+            Times in ``[times[0], times[-1]]`` (s).
+
+        Returns
+        -------
+        (6,) or (n, 6) ndarray
+            ``(omega, v)`` (rad/s, m/s).
+
+        Raises
+        ------
+        ValueError
+            Times that are not finite or outside the domain.
+        """
         ts, k = self._index(t)
         return self.twists[k]
 
@@ -559,6 +760,25 @@ def sample_and_hold(curve: Curve, dt: float) -> SampledCurve:
     eq. (25) ``g_k e^{V_k theta T}`` with theta in [0, 1]; here V_k is the increment divided by
     the period, i.e. a velocity, so that eq. (25) reads ``g_k exp(s V_k)`` with s = theta T.
 
+    Parameters
+    ----------
+    curve : Curve
+        A numeric curve (:func:`cubic`, :func:`spline`).
+    dt : float
+        Sampling period > 0 (s).
+
+    Returns
+    -------
+    SampledCurve
+        K = ceil(T / dt) intervals: times (K+1,), poses (K+1, 4, 4), twists (K, 6).
+
+    Raises
+    ------
+    ValueError
+        A curve that is not a numeric Curve, or dt not a positive finite number.
+
+    Examples
+    --------
     >>> import numpy as np
     >>> c = cubic(np.eye(4), np.zeros(6), se3.exp([0, 0, 1, 1, 0, 0]), np.zeros(6), "screw")
     >>> sh = sample_and_hold(c, 0.25)
