@@ -92,6 +92,29 @@ class Settings:
     {name: weight} for a weighted sum (e.g. ``{"condition": 1, "joint_limits": 5}``); ``k0``
     (1/s) its gain. ``feedback_gain`` K in [0, 2) per sample. ``damping`` (lambda0) and ``mu0`` the
     damping rule; ``length`` (m) the characteristic length l; ``integrator`` "rk4" or "euler".
+
+    Attributes
+    ----------
+    weights : "inertia", "identity" or (nq,) array_like
+        The weights W of the pseudoinverse.
+    weight_factors : (nq,) array_like, optional
+        Positive factors on W.
+    objective : str, mapping or None
+        One of OBJECTIVES, ``{name: weight}``, or None.
+    k0 : float
+        Gain of the null-space descent (1/s), >= 0.
+    feedback_gain : float
+        K in [0, 2), per sample.
+    damping, mu0 : float
+        The damping rule: lambda0 >= 0 and the threshold in (0, 1].
+    length : float
+        Characteristic length l (m), > 0.
+    integrator : {"rk4", "euler"}
+
+    Examples
+    --------
+    >>> Settings(objective={"condition": 1, "joint_limits": 5}).objective_key()
+    'condition_joint_limits'
     """
 
     weights: object = "inertia"
@@ -105,7 +128,17 @@ class Settings:
     integrator: str = "rk4"
 
     def objective_weights(self) -> dict[str, float]:
-        """The objective as {name: weight} (empty for None); ValueError if invalid."""
+        """The objective as {name: weight} (empty for None); ValueError if invalid.
+
+        Returns
+        -------
+        dict of str to float
+
+        Raises
+        ------
+        ValueError
+            An unknown name, an empty mapping, or a negative or non-finite weight.
+        """
         obj = self.objective
         if obj is None:
             return {}
@@ -124,7 +157,24 @@ class Settings:
 
     def checked(self, nq: int) -> tuple[str, np.ndarray, np.ndarray]:
         """(weighting, factors (nq,), gains (5 + len(OBJECTIVES),)) after validation;
-        ValueError if invalid."""
+        ValueError if invalid.
+
+        Parameters
+        ----------
+        nq : int
+            Number of joints.
+
+        Returns
+        -------
+        tuple
+            ``(weighting, factors, gains)``: ``"inertia"`` or ``"constant"``, the weight factors
+            (nq,), and (feedback_gain, k0, damping, mu0, length, objective weights...).
+
+        Raises
+        ------
+        ValueError
+            Any option out of range (see the class attributes).
+        """
         objective_weights = self.objective_weights()
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator: expected one of {INTEGRATORS}, "
@@ -153,7 +203,17 @@ class Settings:
         return weighting, factors, np.concatenate([gains, psi])
 
     def objective_key(self) -> str | None:
-        """The structural part of the objective: included names joined by '_' (or None)."""
+        """The structural part of the objective: included names joined by '_' (or None).
+
+        Returns
+        -------
+        str or None
+
+        Raises
+        ------
+        ValueError
+            As :meth:`objective_weights`.
+        """
         names = [n for n in OBJECTIVES if n in self.objective_weights()]
         return "_".join(names) or None
 
@@ -181,6 +241,18 @@ class IKResult:
     Jacobian; ``mu`` the damping measure, ``damped`` where damping was active.
     ``limit_violation``: the largest excursion (rad or m) of a joint beyond its limits (0 if
     none).
+
+
+
+    Examples
+    --------
+    >>> from symse3 import casteljau
+    >>> from symse3.robot import mobile_manipulator
+    >>> robot, q0 = mobile_manipulator(), np.array([0, 0, 0, 0, 0.5, -2.2, 0.3, 0.8, 0.2])
+    >>> still = casteljau.cubic(robot.fk(q0), np.zeros(6), robot.fk(q0), np.zeros(6), "screw")
+    >>> res = track(robot, still, q0, 0.1)
+    >>> res.times.shape, res.q.shape, res.ee.shape, res.pose_error.shape
+    ((11,), (11, 9), (11, 4, 4), (11, 6))
     """
 
     times: np.ndarray
@@ -262,6 +334,36 @@ def objective(robot, q, kind: str, length=0.5):
     ``B = Jn Jn^T``: ``"condition"`` ``sqrt(tr B tr B^-1) / 6``; ``"manipulability"``
     ``-sqrt(det B)``; ``"joint_limits"`` ``sum ((q - mid) / range)^2 / (2 n)`` over the joints
     with finite limits.
+
+    Parameters
+    ----------
+    robot : symse3.robot.Robot
+        The robot (``symse3.robot.mobile_manipulator()`` or ``Robot.from_urdf``).
+    q : casadi.SX
+        Joint symbols (nq,).
+    kind : {"condition", "manipulability", "joint_limits"}
+    length : float
+        Characteristic length l (m).
+
+    Returns
+    -------
+    casadi.SX
+        Scalar expression of q.
+
+    Raises
+    ------
+    ValueError
+        An unknown kind.
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> from symse3.robot import mobile_manipulator
+    >>> robot = mobile_manipulator()
+    >>> q = ca.SX.sym("q", robot.nq)
+    >>> psi = ca.Function("psi", [q], [objective(robot, q, "condition")])
+    >>> float(psi([0, 0, 0, 0, 0.5, -2.2, 0.3, 0.8, 0.2])) >= 1.0
+    True
     """
     if kind == "joint_limits":
         finite = np.isfinite(robot.lower) & np.isfinite(robot.upper)
@@ -292,6 +394,30 @@ def weighted_pseudoinverse(J, w, length, damping, mu0):
     ``C = diag(I, l^2 I)`` and ``lambda^2 = damping^2 (1 - (mu/mu0)^2) tr(A)/6`` for
     ``mu < mu0`` (Nakamura-Hanafusa), ``A = S J W^-1 J^T S``, ``mu = sqrt(det A)/(tr A/6)^3``.
     Returns ``(J^#, mu, lambda^2)``.
+
+    Parameters
+    ----------
+    J : (6, n) casadi.SX
+        Body Jacobian, rows (omega, v).
+    w : (n,) casadi.SX or array_like
+        Positive joint weights (the diagonal of W).
+    length : float or casadi.SX
+        Characteristic length l (m).
+    damping, mu0 : float or casadi.SX
+        lambda0 and the threshold of the damping rule.
+
+    Returns
+    -------
+    tuple of casadi.SX
+        ``J^#`` (n, 6), the measure mu (1,) in [0, 1] and lambda^2 (1,).
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> J = ca.SX(np.hstack([np.eye(6), np.eye(6)[:, :1]]))       # 7 joints, the 7th = the 1st
+    >>> Jp, mu, lam2 = weighted_pseudoinverse(J, np.ones(7), 0.5, 0.1, 0.02)
+    >>> bool(np.allclose(np.array(ca.evalf(J @ Jp)), np.eye(6)))
+    True
     """
     Winv = ca.diag(1 / w)
     S = ca.diag(ca.vertcat(ca.SX.ones(3), ca.SX.ones(3) / length))
@@ -312,6 +438,36 @@ def joint_rate(robot, q, V, params, objective_kind, weighting: str):
     ``params`` as in :func:`step_function`; V is the commanded body twist (feedback already
     applied); ``z = -k0 c W^-1 grad psi``, psi the weighted sum of the objectives named in
     ``objective_kind`` (a :meth:`Settings.objective_key`, or None for no null-space term).
+
+    Parameters
+    ----------
+    robot : symse3.robot.Robot
+        The robot (``symse3.robot.mobile_manipulator()`` or ``Robot.from_urdf``).
+    q : casadi.SX
+        Joints (nq,).
+    V : casadi.SX
+        Commanded body twist (6,), (omega, v).
+    params : casadi.SX
+        The parameter vector p of :func:`step_function`.
+    objective_kind : str or None
+        :meth:`Settings.objective_key`: the objectives' names joined by ``_`` (e.g.
+        ``"condition"``, ``"condition_joint_limits"``), or None for no null-space term.
+    weighting : {"inertia", "constant"}
+        ``W = diag(M(q)) * factors`` or ``W = diag(factors)``.
+
+    Returns
+    -------
+    casadi.SX
+        The joint rate (nq,).
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> from symse3.robot import mobile_manipulator
+    >>> robot = mobile_manipulator()
+    >>> q, V, p = ca.SX.sym("q", 9), ca.SX.sym("V", 6), ca.SX.sym("p", 8 + 9)
+    >>> joint_rate(robot, q, V, p, "condition", "inertia").shape
+    (9, 1)
     """
     k0, damping, mu0, length = params[1], params[2], params[3], params[4]
     factors = params[_FACTORS:]
@@ -345,6 +501,34 @@ def step_function(robot, objective_kind, weighting: str, integrator: str) -> ca.
     mu0, length, the weights of the OBJECTIVES, weight factors (nq)); e = log(g^-1 fk(q)) the
     pose error at t_k and q_next the joints at t_k + h, integrating
     ``qdot = J^#(V - K e / h) + (I - J^# J) z`` with ``integrator``.
+
+    Parameters
+    ----------
+    robot : symse3.robot.Robot
+        The robot (``symse3.robot.mobile_manipulator()`` or ``Robot.from_urdf``).
+    objective_kind : str or None
+        :meth:`Settings.objective_key`: the objectives' names joined by ``_`` (e.g.
+        ``"condition"``, ``"condition_joint_limits"``), or None for no null-space term.
+    weighting : {"inertia", "constant"}
+        ``W = diag(M(q)) * factors`` or ``W = diag(factors)``.
+    integrator : {"rk4", "euler"}
+        Integration over each sample interval.
+
+    Returns
+    -------
+    casadi.Function
+        ``(q (nq,), g (4, 4), V (6,), h (1,), p) -> (q_next (nq,), e (6,))``.
+
+    Raises
+    ------
+    ValueError
+        An unknown objective key, weighting or integrator.
+
+    Examples
+    --------
+    >>> from symse3.robot import mobile_manipulator
+    >>> step_function(mobile_manipulator(), "condition", "inertia", "rk4").name_out()
+    ['q_next', 'e']
     """
     _check_key(objective_kind)
     if weighting not in WEIGHTINGS or integrator not in INTEGRATORS:
@@ -383,6 +567,37 @@ def pass_function(robot, steps: int, objective_kind, weighting: str,
     gamma_r(t_k) side by side, twists (6, K) the held V_k, h (1, K) the interval lengths, p as in
     :func:`step_function`; q (nq, K+1) the joints and e (6, K+1) the pose errors at the samples.
     A ``mapaccum`` of :func:`step_function`; code-generates to C (:func:`compiled_pass`).
+
+    Parameters
+    ----------
+    robot : symse3.robot.Robot
+        The robot (``symse3.robot.mobile_manipulator()`` or ``Robot.from_urdf``).
+    steps : int
+        Number K of sample intervals, >= 1.
+    objective_kind : str or None
+        :meth:`Settings.objective_key`: the objectives' names joined by ``_`` (e.g.
+        ``"condition"``, ``"condition_joint_limits"``), or None for no null-space term.
+    weighting : {"inertia", "constant"}
+        ``W = diag(M(q)) * factors`` or ``W = diag(factors)``.
+    integrator : {"rk4", "euler"}
+        Integration over each sample interval.
+
+    Returns
+    -------
+    casadi.Function
+        ``(q0, poses, twists, h, p) -> (q (nq, K+1), e (6, K+1))``.
+
+    Raises
+    ------
+    ValueError
+        steps not a positive int, or as :func:`step_function`.
+
+    Examples
+    --------
+    >>> from symse3.robot import mobile_manipulator
+    >>> f = pass_function(mobile_manipulator(), 10, None, "constant", "euler")
+    >>> f.size_in("poses"), f.size_out("q")
+    ((4, 44), (9, 11))
     """
     if not (isinstance(steps, int) and steps >= 1):
         raise ValueError(f"steps: expected a positive int, got {steps!r}")
@@ -404,7 +619,33 @@ def pass_function(robot, steps: int, objective_kind, weighting: str,
 @functools.cache
 def compiled_pass(robot, steps: int, objective_kind, weighting: str, integrator: str):
     """The generated C of :func:`pass_function`, the IK pass of eq. (26) (symse3.codegen, cached
-    on disk), loaded as a casadi.Function."""
+    on disk), loaded as a casadi.Function.
+
+    Parameters
+    ----------
+    robot : symse3.robot.Robot
+        The robot (``symse3.robot.mobile_manipulator()`` or ``Robot.from_urdf``).
+    steps, objective_kind, weighting, integrator
+        As :func:`pass_function`.
+
+    Returns
+    -------
+    casadi.Function
+        The same inputs and outputs as :func:`pass_function`, evaluated in compiled C.
+
+    Raises
+    ------
+    ValueError
+        As :func:`pass_function`.
+    symse3.codegen.CompilerNotFound, symse3.codegen.CompileError
+        No C compiler, or the compiler failed.
+
+    Examples
+    --------
+    >>> from symse3.robot import mobile_manipulator
+    >>> compiled_pass(mobile_manipulator(), 4, None, "constant", "euler").n_in()
+    5
+    """
     f = pass_function(robot, steps, objective_kind, weighting, integrator)
     return codegen.build([f], f.name())[f.name()]
 
@@ -413,7 +654,28 @@ def compiled_pass(robot, steps: int, objective_kind, weighting: str, integrator:
 def measures_function(robot, length: float = 0.5) -> ca.Function:
     """``ik_measures(q) -> (condition, manipulability)`` of the normalised Jacobian: the
     Frobenius condition number and ``sqrt(det B)``, the secondary objectives of eq. (21) (see
-    :func:`objective`)."""
+    :func:`objective`).
+
+    Parameters
+    ----------
+    robot : symse3.robot.Robot
+        The robot (``symse3.robot.mobile_manipulator()`` or ``Robot.from_urdf``).
+    length : float
+        Characteristic length l (m).
+
+    Returns
+    -------
+    casadi.Function
+        ``q (nq,) -> (condition (1,), manipulability (1,))``.
+
+    Examples
+    --------
+    >>> from symse3.robot import mobile_manipulator
+    >>> q0 = [0, 0, 0, 0, 0.5, -2.2, 0.3, 0.8, 0.2]
+    >>> cond, manip = measures_function(mobile_manipulator())(q0)
+    >>> float(cond) >= 1.0, float(manip) > 0.0
+    (True, True)
+    """
     q = ca.SX.sym("q", robot.nq)
     return ca.Function("ik_measures", [q], [objective(robot, q, "condition", length),
                                             -objective(robot, q, "manipulability", length)],
@@ -466,6 +728,37 @@ def track(robot, curve, q0, dt=None, *, compiled: bool = False, **options) -> IK
     runs the pass in generated C (:func:`compiled_pass`) instead of CasADi's virtual machine.
     Raises ValueError for bad input or a non-finite result.
 
+    Parameters
+    ----------
+    robot : symse3.robot.Robot
+        The robot.
+    curve : symse3.casteljau.Curve or symse3.casteljau.SampledCurve
+        The end-effector reference, as poses of the tip frame.
+    q0 : (nq,) array_like
+        Initial joints (rad or m), within the limits.
+    dt : float, optional
+        Sampling period (s) for a Curve; None for a SampledCurve.
+    compiled : bool
+        Run the pass in generated C.
+    **options
+        Fields of :class:`Settings`.
+
+    Returns
+    -------
+    IKResult
+        At the K+1 sample times: joints (K+1, nq), poses (K+1, 4, 4), pose errors (K+1, 6) in
+        (omega, v) order, feedforward torques (K+1, nq), and the measures.
+
+    Raises
+    ------
+    ValueError
+        A curve of the wrong type, dt missing or superfluous, q0 outside the limits or not
+        finite, invalid options, or non-finite joints (a singularity with the damping off).
+    symse3.codegen.CompilerNotFound, symse3.codegen.CompileError
+        With ``compiled=True`` and no working C compiler.
+
+    Examples
+    --------
     >>> import numpy as np
     >>> from symse3 import casteljau
     >>> from symse3.robot import mobile_manipulator
