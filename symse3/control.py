@@ -1,6 +1,7 @@
 """The workspace controller of Proposition 3 (paper Section 4.1): tracking on (SE(3), M = I).
 
-The plant is the fully actuated rigid body with unit inertia, in body twists (design.md)::
+The plant is the fully actuated rigid body with unit inertia, in body twists
+(docs/conventions.md)::
 
     gdot = g X,        Xdot = coad(X) X + f          (Euler-Poincare, M = I)
 
@@ -66,6 +67,23 @@ def check_gains(K1=None, K2=None, KD=None) -> None:
 
     Symbolic (SX/MX) gains and ``None`` are skipped.
 
+    Parameters
+    ----------
+    K1 : (3, 3) array_like, casadi.SX/MX or None
+    K2 : (3, 3) array_like, casadi.SX/MX or None
+    KD : (6, 6) array_like, casadi.SX/MX or None
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    ValueError
+        A numeric gain of the wrong shape, not finite, not symmetric, or failing its condition.
+
+    Examples
+    --------
     >>> check_gains(K1=np.diag([-0.5, 1.0, 2.0]), K2=np.eye(3), KD=np.eye(6))
     >>> check_gains(K1=np.diag([-1.0, 1.0, 2.0]))
     Traceback (most recent call last):
@@ -115,6 +133,23 @@ def group_error(g, gr):
     """The right group error ``gamma_e = gamma_r^-1 gamma`` (eq. 15), i.e.
     ``R_e = R_r^T R``, ``p_e = R_r^T (p - p_r)``.
 
+    Parameters
+    ----------
+    g, gr : (4, 4) array_like or casadi.SX/MX
+        The end effector's pose gamma and the reference pose gamma_r.
+
+    Returns
+    -------
+    (4, 4) ndarray or casadi expression
+        gamma_e.
+
+    Raises
+    ------
+    ValueError
+        Numeric poses that are not poses, or twists that are not finite 6-vectors.
+
+    Examples
+    --------
     >>> gr = se3.exp([0, 0, 0.5, 1, 0, 0])
     >>> np.allclose(group_error(gr, gr), np.eye(4))
     True
@@ -128,6 +163,29 @@ def transported_reference(g, gr, Xr):
 
     ``gamma Y_r`` is the transport ``T gamma_r-dot`` of the reference velocity to gamma
     (Appendix, proof of Prop. 3).
+
+    Parameters
+    ----------
+    g, gr : (4, 4) array_like or casadi.SX/MX
+        The end effector's pose gamma and the reference pose gamma_r.
+    Xr : (6,) array_like or casadi.SX/MX
+        The reference body twist (omega, v).
+
+    Returns
+    -------
+    (6,) ndarray or (6, 1) casadi expression
+        Y_r, (omega, v).
+
+    Raises
+    ------
+    ValueError
+        Numeric poses that are not poses, or twists that are not finite 6-vectors.
+
+    Examples
+    --------
+    >>> gr, Xr = se3.exp([0.1, 0.2, 0.3, 1, 2, 3]), np.arange(6.0)
+    >>> bool(np.allclose(transported_reference(gr, gr, Xr), Xr))   # no error: Y_r = X_r
+    True
     """
     return _transported(g, gr, Xr)
 
@@ -137,6 +195,25 @@ def velocity_error(g, X, gr, Xr):
     """The velocity error ``X_e = X - Ad_{gamma_e^-1} X_r`` (eq. 16): ``d/dt gamma_e =
     gamma_e X_e`` when ``gdot = g X`` and ``gr-dot = gr X_r``.
 
+    Parameters
+    ----------
+    g, gr : (4, 4) array_like or casadi.SX/MX
+        The end effector's pose gamma and the reference pose gamma_r.
+    X, Xr : (6,) array_like or casadi.SX/MX
+        Their body twists (omega, v) (rad/s, m/s).
+
+    Returns
+    -------
+    (6,) ndarray or (6, 1) casadi expression
+        X_e, (omega, v).
+
+    Raises
+    ------
+    ValueError
+        Numeric poses that are not poses, or twists that are not finite 6-vectors.
+
+    Examples
+    --------
     >>> gr = se3.exp([0.1, 0.2, 0.3, 1, 2, 3]); Xr = np.arange(6.0)
     >>> bool(np.abs(velocity_error(gr, Xr, gr, Xr)).max() < 1e-14)
     True
@@ -170,6 +247,27 @@ error_function.__doc__ = """The error function of eq. (17) on the right group er
 (the paper prints ``R_e = R_r R``; with gamma_e = gamma_r^-1 gamma it is ``R_r^T R``). phi >= 0 with
 equality only at gamma = gamma_r when the gains pass :func:`check_gains`.
 
+
+Parameters
+----------
+g, gr : (4, 4) array_like or casadi.SX/MX
+    The end effector's pose gamma and the reference pose gamma_r.
+K1, K2 : (3, 3) array_like or casadi.SX/MX
+    Rotation and translation gains of eq. (17) (checked by :func:`check_gains` when numeric).
+
+Returns
+-------
+float or casadi expression
+    phi (dimensionless for unit gains).
+
+Raises
+------
+ValueError
+    Numeric gains that fail :func:`check_gains`, poses that are not poses, or twists that
+    are not finite 6-vectors.
+
+Examples
+--------
 >>> g = se3.exp([0, 0, np.pi / 2, 0, 0, 0]); gr = np.eye(4)
 >>> round(float(error_function(g, gr, np.eye(3), np.eye(3))), 12)  # 1/2 tr(I - R) = 1 - cos
 1.0
@@ -182,6 +280,27 @@ phi_gradient.__doc__ = """The covector eta of d phi (proof of Prop. 3): ``d/dt p
 ``[(skew(K1 R_e)^T)^vee ; R_r^T K2 p_e]`` with ``skew(A) = A - A^T``: opposite sign, twice the
 size, and R_r for R_e; see docs/control.md.)
 
+
+Parameters
+----------
+g, gr : (4, 4) array_like or casadi.SX/MX
+    The end effector's pose gamma and the reference pose gamma_r.
+K1, K2 : (3, 3) array_like or casadi.SX/MX
+    Rotation and translation gains of eq. (17) (checked by :func:`check_gains` when numeric).
+
+Returns
+-------
+(6,) ndarray or (6, 1) casadi expression
+    eta, a covector (torque, force) on X_e.
+
+Raises
+------
+ValueError
+    Numeric gains that fail :func:`check_gains`, poses that are not poses, or twists that
+    are not finite 6-vectors.
+
+Examples
+--------
 >>> g = se3.exp([0, 0, 0.3, 0, 0, 0]); gr = np.eye(4)
 >>> phi_gradient(g, gr, np.eye(3), np.eye(3)).round(8)[:3]  # (sin 0.3) e_z
 array([0.        , 0.        , 0.29552021])
@@ -208,12 +327,33 @@ def workspace_feedforward(g, X, gr, Xr, dXr):
     reference velocity for (SE(3), M = I):
 
     ``f_FF = -1/2 (ad_X Y_r + coad(X) Y_r + coad(Y_r) X) + Ad_{gamma_e^-1} dX_r``,
-    ``Y_r = Ad_{gamma_e^-1} X_r``, ``coad = ad^T`` (design.md).
+    ``Y_r = Ad_{gamma_e^-1} X_r``, ``coad = ad^T`` (docs/conventions.md).
 
     It equals ``dY_r/dt + nabla_X Y_r``; at zero error (g = gr, X = Xr) it reduces to
     ``dXr - coad(Xr) Xr``, the wrench that makes the reference a solution of
     ``Xdot = coad(X) X + f``.
 
+    Parameters
+    ----------
+    g, gr : (4, 4) array_like or casadi.SX/MX
+        The end effector's pose gamma and the reference pose gamma_r.
+    X, Xr : (6,) array_like or casadi.SX/MX
+        Their body twists (omega, v) (rad/s, m/s).
+    dXr : (6,) array_like or casadi.SX/MX
+        The reference twist's time derivative (rad/s^2, m/s^2).
+
+    Returns
+    -------
+    (6,) ndarray or (6, 1) casadi expression
+        Body wrench (torque, force) per unit inertia (rad/s^2, m/s^2).
+
+    Raises
+    ------
+    ValueError
+        Numeric poses that are not poses, or twists that are not finite 6-vectors.
+
+    Examples
+    --------
     >>> Xr = np.array([0.1, 0.2, 0.3, 1, 2, 3]); gr = se3.exp(Xr); dXr = np.ones(6)
     >>> np.allclose(workspace_feedforward(gr, Xr, gr, Xr, dXr), dXr - se3.coad(Xr) @ Xr)
     True
@@ -247,6 +387,31 @@ workspace_feedback.__doc__ = """The feedback wrench f_PD of eq. (19) (eq. 14 for
 
 ``f_PD = -eta - K_D X_e``, eta the covector of d phi (:func:`phi_gradient`), X_e of eq. (16).
 
+
+Parameters
+----------
+g, gr : (4, 4) array_like or casadi.SX/MX
+    The end effector's pose gamma and the reference pose gamma_r.
+X, Xr : (6,) array_like or casadi.SX/MX
+    Their body twists (omega, v) (rad/s, m/s).
+K1, K2 : (3, 3) array_like or casadi.SX/MX
+    Rotation and translation gains of eq. (17) (checked by :func:`check_gains` when numeric).
+KD : (6, 6) array_like or casadi.SX/MX
+    Damping gain of eq. (19), symmetric positive definite.
+
+Returns
+-------
+(6,) ndarray or (6, 1) casadi expression
+    Body wrench (torque, force) per unit inertia (rad/s^2, m/s^2).
+
+Raises
+------
+ValueError
+    Numeric gains that fail :func:`check_gains`, poses that are not poses, or twists that
+    are not finite 6-vectors.
+
+Examples
+--------
 >>> gr = np.eye(4); g = se3.exp([0, 0, 0.3, 0.5, 0, 0]); Z = np.zeros(6)
 >>> f = workspace_feedback(g, Z, gr, Z, np.eye(3), np.eye(3), np.eye(6))
 >>> bool(f[2] < 0 and f[3] < 0)   # pulls back towards gamma_r
@@ -259,6 +424,33 @@ workspace_wrench.__doc__ = """The workspace controller of Prop. 3, ``f = f_FF + 
 ``Xdot = coad(X) X + f``. Then ``V = phi + 1/2 |X_e|^2`` decreases as ``dV/dt = -X_e^T K_D X_e``
 (:func:`lyapunov_function`).
 
+
+Parameters
+----------
+g, gr : (4, 4) array_like or casadi.SX/MX
+    The end effector's pose gamma and the reference pose gamma_r.
+X, Xr : (6,) array_like or casadi.SX/MX
+    Their body twists (omega, v) (rad/s, m/s).
+dXr : (6,) array_like or casadi.SX/MX
+    The reference twist's time derivative (rad/s^2, m/s^2).
+K1, K2 : (3, 3) array_like or casadi.SX/MX
+    Rotation and translation gains of eq. (17) (checked by :func:`check_gains` when numeric).
+KD : (6, 6) array_like or casadi.SX/MX
+    Damping gain of eq. (19), symmetric positive definite.
+
+Returns
+-------
+(6,) ndarray or (6, 1) casadi expression
+    Body wrench (torque, force) per unit inertia (rad/s^2, m/s^2).
+
+Raises
+------
+ValueError
+    Numeric gains that fail :func:`check_gains`, poses that are not poses, or twists that
+    are not finite 6-vectors.
+
+Examples
+--------
 >>> gr = se3.exp([0.1, 0.2, 0.3, 1, 2, 3]); Xr = np.ones(6); dXr = np.zeros(6)
 >>> f = workspace_wrench(gr, Xr, gr, Xr, dXr, np.eye(3), np.eye(3), np.eye(6))
 >>> np.allclose(f, -se3.coad(Xr) @ Xr)   # on the reference: feedforward only
@@ -269,6 +461,29 @@ lyapunov_function = _gain_checked(_lyapunov_function, K1=4, K2=5)
 lyapunov_function.__doc__ = """The Lyapunov function ``V = phi + 1/2 |X_e|^2`` of Prop. 3 (eq. 17
 plus the kinetic energy of the velocity error in the unit metric M = I).
 
+
+Parameters
+----------
+g, gr : (4, 4) array_like or casadi.SX/MX
+    The end effector's pose gamma and the reference pose gamma_r.
+X, Xr : (6,) array_like or casadi.SX/MX
+    Their body twists (omega, v) (rad/s, m/s).
+K1, K2 : (3, 3) array_like or casadi.SX/MX
+    Rotation and translation gains of eq. (17) (checked by :func:`check_gains` when numeric).
+
+Returns
+-------
+float or casadi expression
+    V >= 0.
+
+Raises
+------
+ValueError
+    Numeric gains that fail :func:`check_gains`, poses that are not poses, or twists that
+    are not finite 6-vectors.
+
+Examples
+--------
 >>> gr = se3.exp([0.1, 0.2, 0.3, 1, 2, 3]); Xr = np.ones(6)
 >>> abs(float(lyapunov_function(gr, Xr, gr, Xr, np.eye(3), np.eye(3)))) < 1e-14
 True
@@ -441,6 +656,25 @@ def weighted_pseudoinverse(J, W=None):
     (``W = M(q)``: the dynamically consistent inverse). J is 6 x n with full row rank (no
     damping: near a singularity the result grows without bound).
 
+    Parameters
+    ----------
+    J : (6, n) array_like or casadi.SX/MX
+        Body Jacobian (rows (omega, v)), n >= 6, full row rank.
+    W : None, (n,) or (n, n) array_like, or casadi.SX/MX
+        Joint weights: None (identity), n positive weights, or an SPD matrix.
+
+    Returns
+    -------
+    (n, 6) ndarray or casadi expression
+
+    Raises
+    ------
+    ValueError
+        Numeric input of the wrong shape or not finite, weights that are not positive (definite),
+        or a non-finite result (J singular).
+
+    Examples
+    --------
     >>> J = np.hstack([np.eye(6), np.eye(6)[:, :1]])       # joint 7 duplicates joint 1
     >>> weighted_pseudoinverse(J, np.r_[1.0, np.ones(5), 3.0])[[0, 6], 0].round(6)  # 3 : 1 split
     array([0.75, 0.25])
@@ -452,6 +686,25 @@ def null_space_projector(J, W=None):
     """``N = I - J^# J`` (eq. 21): ``J N = 0``, so ``N z`` moves the joints without moving the
     end effector (a self-motion); ``N`` is the W-orthogonal projector onto the null space of J.
 
+    Parameters
+    ----------
+    J : (6, n) array_like or casadi.SX/MX
+        Body Jacobian (rows (omega, v)), n >= 6, full row rank.
+    W : None, (n,) or (n, n) array_like, or casadi.SX/MX
+        Joint weights: None (identity), n positive weights, or an SPD matrix.
+
+    Returns
+    -------
+    (n, n) ndarray or casadi expression
+
+    Raises
+    ------
+    ValueError
+        Numeric input of the wrong shape or not finite, weights that are not positive (definite),
+        or a non-finite result (J singular).
+
+    Examples
+    --------
     >>> J = np.hstack([np.eye(6), np.eye(6)[:, :1]])
     >>> bool(np.abs(J @ null_space_projector(J)).max() < 1e-15)
     True
@@ -474,6 +727,33 @@ def pullback_pseudoinverse(J, f, M=None, h=None, null=None, W=None):
     null-space term ``tau' = ddq_0`` (e.g. :func:`null_space_term`), projected by
     ``I - J^# J``. ``W`` as in :func:`weighted_pseudoinverse`.
 
+    Parameters
+    ----------
+    J : (6, n) array_like or casadi.SX/MX
+        Body Jacobian.
+    f : (6,) array_like or casadi.SX/MX
+        Workspace wrench (torque, force) per unit inertia.
+    M : (n, n) array_like or casadi.SX/MX, optional
+        Joint-space inertia (with h).
+    h : (n,) array_like or casadi.SX/MX, optional
+        Bias ``C(q, dq) dq + g(q)`` (with M).
+    null : (n,) array_like or casadi.SX/MX, optional
+        Null-space joint acceleration ``ddq_0``.
+    W : None, (n,) or (n, n) array_like, or casadi.SX/MX
+        As :func:`weighted_pseudoinverse`.
+
+    Returns
+    -------
+    (n,) ndarray or (n, 1) casadi expression
+        Joint torques (N, N m), or accelerations when M and h are None.
+
+    Raises
+    ------
+    ValueError
+        M without h (or h without M), or as :func:`weighted_pseudoinverse`.
+
+    Examples
+    --------
     >>> J = np.hstack([np.eye(6), np.zeros((6, 3))]); f = np.arange(6.0)
     >>> pullback_pseudoinverse(J, f, null=np.ones(9)).round(12)   # the null space: joints 7-9
     array([0., 1., 2., 3., 4., 5., 1., 1., 1.])
@@ -497,6 +777,38 @@ def pullback_dynamic(J, Jdot_dq, X, f, M, h, null=None, W=None):
     the end effector's error dynamics are those of the rigid body, ``Xdot_e + nabla_X X_e =
     f_PD``, and the null-space term does not change them (``J (I - J^# J) = 0``).
 
+    Parameters
+    ----------
+    J : (6, n) array_like or casadi.SX/MX
+        Body Jacobian.
+    Jdot_dq : (6,) array_like or casadi.SX/MX
+        ``Jdot(q, dq) dq``.
+    X : (6,) array_like or casadi.SX/MX
+        End-effector body twist (omega, v).
+    f : (6,) array_like or casadi.SX/MX
+        Workspace wrench f_FF + f_PD (torque, force) per unit inertia.
+    M : (n, n) array_like or casadi.SX/MX
+        Joint-space inertia.
+    h : (n,) array_like or casadi.SX/MX
+        Bias ``C(q, dq) dq + g(q)``.
+    null : (n,) array_like or casadi.SX/MX, optional
+        Null-space joint acceleration.
+    W : None, (n,) or (n, n) array_like, or casadi.SX/MX
+        As :func:`weighted_pseudoinverse`.
+
+    Returns
+    -------
+    (n,) ndarray or (n, 1) casadi expression
+        Joint torques (N, N m).
+
+    Raises
+    ------
+    ValueError
+        Numeric input of the wrong shape or not finite, weights that are not positive (definite),
+        or a non-finite result (J singular).
+
+    Examples
+    --------
     >>> J = np.hstack([np.eye(6), np.zeros((6, 3))]); Z = np.zeros(6)
     >>> tau = pullback_dynamic(J, Z, Z, np.ones(6), 2 * np.eye(9), np.ones(9))
     >>> tau.round(12)                       # M J^# f + h
@@ -519,6 +831,27 @@ def null_space_term(q, dq, q_nominal, stiffness, damping, dq_ref=None):
     ``damping`` (1/s) are scalars or n-vectors; ``dq_ref`` defaults to 0. In the workspace
     controllers dq_ref = J^# J dq, so that the damped velocity is the self-motion ``N dq``.
 
+    Parameters
+    ----------
+    q, dq, q_nominal : (n,) array_like or casadi.SX/MX
+        Joints, their rates, and the posture (rad or m).
+    stiffness, damping : float or (n,) array_like
+        k_i (1/s^2) and K_d (1/s).
+    dq_ref : (n,) array_like, optional
+        Reference joint rate (default 0).
+
+    Returns
+    -------
+    (n,) ndarray or casadi expression
+        ``tau'``, a joint acceleration.
+
+    Raises
+    ------
+    ValueError
+        Numeric input of inconsistent length or not finite.
+
+    Examples
+    --------
     >>> null_space_term(np.ones(3), np.ones(3), np.zeros(3), 2.0, [1.0, 0.0, 0.0])
     array([-3., -2., -2.])
     """
@@ -546,7 +879,33 @@ def joint_weights(M, w, weighting: str):
     """The weight W of the pseudoinverse from run-time factors w (n) and the inertia M(q):
     ``"constant"`` diag(w) (returned as the vector w), ``"inertia_diagonal"`` diag(w diag(M))
     (the default of symse3.ik: the heavy base costs more than the arm, Section 6.2.3),
-    ``"inertia"`` diag(sqrt w) M diag(sqrt w) (w = 1: the dynamically consistent inverse)."""
+    ``"inertia"`` diag(sqrt w) M diag(sqrt w) (w = 1: the dynamically consistent inverse).
+
+    Parameters
+    ----------
+    M : (n, n) casadi.SX
+        Joint-space inertia.
+    w : (n,) casadi.SX
+        Weight factors.
+    weighting : {"constant", "inertia_diagonal", "inertia"}
+
+    Returns
+    -------
+    casadi.SX
+        (n, 1) weights (diagonal W) or the (n, n) matrix W.
+
+    Raises
+    ------
+    ValueError
+        An unknown weighting.
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> M, w = ca.SX(2 * np.eye(3)), ca.SX(np.ones((3, 1)))
+    >>> np.array(ca.evalf(joint_weights(M, w, "inertia_diagonal"))).ravel()
+    array([2., 2., 2.])
+    """
     if weighting == "constant":
         return w
     if weighting == "inertia_diagonal":
@@ -570,6 +929,46 @@ def workspace_torque_expressions(robot, q, dq, g, X, gr, Xr, dXr, K1, K2, KD, w,
     ``ddq_0 = -k_null (q - q_nominal) - d_null N dq`` (:func:`null_space_term` with
     ``dq_ref = J^# J dq``: the damped velocity is the self-motion) and W from
     :func:`joint_weights`. Returns {"tau", "f_ff", "f_pd", "phi"}.
+
+    Parameters
+    ----------
+    robot : symse3.robot.Robot
+    q, dq : (n,) casadi.SX
+        Measured joints and rates.
+    g, X : casadi.SX
+        Measured end-effector pose (4, 4) and body twist (6,) (omega, v).
+    gr, Xr, dXr : casadi.SX
+        Reference pose (4, 4), body twist and its derivative (6,).
+    K1, K2, KD : casadi.SX or array_like
+        Gains (3, 3), (3, 3), (6, 6).
+    w, k_null, d_null, q_nominal : (n,) casadi.SX
+        Weight factors, null-space stiffness (1/s^2) and damping (1/s), posture.
+    pullback : {"dynamic", "pinv"}
+    weighting : {"inertia_diagonal", "constant", "inertia"}
+
+    Returns
+    -------
+    dict of str to casadi.SX
+        ``tau`` (n,) joint torques (N, N m); ``f_ff``, ``f_pd`` (6,) the wrenches of eqs. (18),
+        (19); ``phi`` (1,) the error function.
+
+    Raises
+    ------
+    ValueError
+        An unknown pullback or weighting.
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> from symse3.robot import mobile_manipulator
+    >>> robot = mobile_manipulator()
+    >>> q, dq = ca.SX.sym("q", 9), ca.SX.sym("dq", 9)
+    >>> gr, Xr, dXr = ca.SX.sym("gr", 4, 4), ca.SX.sym("Xr", 6), ca.SX.sym("dXr", 6)
+    >>> out = workspace_torque_expressions(robot, q, dq, robot.fk(q), robot.jacobian(q) @ dq, gr,
+    ...                                    Xr, dXr, np.eye(3), np.eye(3), np.eye(6), ca.SX.ones(9),
+    ...                                    ca.SX.zeros(9), ca.SX.zeros(9), q)
+    >>> sorted(out), out["tau"].shape
+    (['f_ff', 'f_pd', 'phi', 'tau'], (9, 1))
     """
     if pullback not in PULLBACKS:
         raise ValueError(f"pullback: expected one of {PULLBACKS}, got {pullback!r}")
@@ -607,6 +1006,31 @@ def workspace_controller(robot, pullback: str = "dynamic",
     :func:`check_gains`); w (n) the weight factors (:func:`joint_weights`), k_null, d_null (n)
     the null-space stiffness (1/s^2) and damping (1/s), q_nominal (n) the posture. Generates to
     C with symse3.codegen (``symse3 codegen``). Named ``<robot>_ws_<pullback>_<weighting>``.
+
+    Parameters
+    ----------
+    robot : symse3.robot.Robot
+    pullback : {"dynamic", "pinv"}
+        :func:`pullback_dynamic` or :func:`pullback_pseudoinverse`.
+    weighting : {"inertia_diagonal", "constant", "inertia"}
+        :func:`joint_weights`.
+
+    Returns
+    -------
+    casadi.Function
+        Inputs :data:`WORKSPACE_INPUTS`; outputs ``tau`` (n,), ``f_ff``, ``f_pd`` (6,), ``phi``.
+
+    Raises
+    ------
+    ValueError
+        An unknown pullback or weighting.
+
+    Examples
+    --------
+    >>> from symse3.robot import mobile_manipulator
+    >>> f = workspace_controller(mobile_manipulator())
+    >>> f.name(), f.name_out()
+    ('mobile_manipulator_ws_dynamic_inertia_diagonal', ['tau', 'f_ff', 'f_pd', 'phi'])
     """
     n = robot.nq
     q, dq = ca.SX.sym("q", n), ca.SX.sym("dq", n)
@@ -630,6 +1054,30 @@ def joint_torque_expression(robot, q, dq, q_r, dq_r, ddq_r, Kp, Kd):
     The feedforward is eq. (22), ``M nabla_{dq_r} dq_r = M ddq_r + Gamma(dq_r, dq_r)``, at the
     measured q with the Christoffel term at the REFERENCE velocity (``bias(q, dq_r)`` = RNEA at
     zero acceleration); Kp, Kd are n-vectors (diagonal gains, N/m or N m/rad and per second).
+
+    Parameters
+    ----------
+    robot : symse3.robot.Robot
+    q, dq : (n,) casadi.SX
+        Measured joints and rates.
+    q_r, dq_r, ddq_r : (n,) casadi.SX
+        The joint reference and its derivatives.
+    Kp, Kd : (n,) casadi.SX
+        Diagonal PD gains.
+
+    Returns
+    -------
+    (n, 1) casadi.SX
+        Joint torques (N, N m).
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> from symse3.robot import mobile_manipulator
+    >>> robot = mobile_manipulator()
+    >>> syms = [ca.SX.sym(s, 9) for s in JOINT_INPUTS]
+    >>> joint_torque_expression(robot, *syms).shape
+    (9, 1)
     """
     return (robot.mass_matrix(q) @ ddq_r + robot.bias(q, dq_r) + Kp * (q_r - q)
             + Kd * (dq_r - dq))
@@ -643,7 +1091,23 @@ JOINT_INPUTS = ("q", "dq", "q_r", "dq_r", "ddq_r", "Kp", "Kd")
 def joint_controller(robot) -> ca.Function:
     """The joint-space controller (Section 5, eq. 22 plus PD) as one casadi.Function:
     ``(q, dq, q_r, dq_r, ddq_r, Kp, Kd) -> tau`` (:func:`joint_torque_expression`); the
-    reference (q_r, dq_r, ddq_r) comes from the differential IK (symse3.ik, eq. 26)."""
+    reference (q_r, dq_r, ddq_r) comes from the differential IK (symse3.ik, eq. 26).
+
+    Parameters
+    ----------
+    robot : symse3.robot.Robot
+
+    Returns
+    -------
+    casadi.Function
+        Inputs :data:`JOINT_INPUTS` (each (n,)); output ``tau`` (n,).
+
+    Examples
+    --------
+    >>> from symse3.robot import mobile_manipulator
+    >>> joint_controller(mobile_manipulator()).name_in()
+    ['q', 'dq', 'q_r', 'dq_r', 'ddq_r', 'Kp', 'Kd']
+    """
     syms = [ca.SX.sym(s, robot.nq) for s in JOINT_INPUTS]
     return ca.Function(f"{robot.name}_joint_ctrl", syms,
                        [ca.cse(ca.SX(joint_torque_expression(robot, *syms)))],
@@ -669,6 +1133,39 @@ def workspace_torque(robot, q, dq, gr, Xr, dXr, K1, K2, KD, w=None, k_null=0.0, 
     (:func:`check_gains`). ``w`` defaults to ones, ``q_nominal`` to q; k_null, d_null scalars
     or n-vectors.
 
+    Parameters
+    ----------
+    robot : symse3.robot.Robot
+    q, dq : (n,) array_like
+        Measured joints and rates.
+    gr : (4, 4) array_like
+        Reference pose.
+    Xr, dXr : (6,) array_like
+        Reference body twist (omega, v) and its derivative.
+    K1, K2, KD : array_like
+        Gains (3, 3), (3, 3), (6, 6).
+    w : float or (n,) array_like, optional
+        Positive weight factors (default 1).
+    k_null, d_null : float or (n,) array_like
+        Null-space stiffness (1/s^2) and damping (1/s).
+    q_nominal : (n,) array_like, optional
+        Posture (default q).
+    pullback, weighting : str
+        As :func:`workspace_controller`.
+
+    Returns
+    -------
+    (n,) ndarray
+        Joint torques (N, N m).
+
+    Raises
+    ------
+    ValueError
+        Gains failing :func:`check_gains`, inputs of the wrong size or not finite, an unknown
+        pullback or weighting, or a non-finite result.
+
+    Examples
+    --------
     >>> from symse3.robot import mobile_manipulator
     >>> robot = mobile_manipulator(); q = np.array([0, 0, 0, 0, 0.6, -3, 0.3, 1, 0.2])
     >>> tau = workspace_torque(robot, q, np.zeros(9), robot.fk(q), np.zeros(6), np.zeros(6),
@@ -695,7 +1192,34 @@ def workspace_torque(robot, q, dq, gr, Xr, dXr, K1, K2, KD, w=None, k_null=0.0, 
 
 def joint_torque(robot, q, dq, q_r, dq_r, ddq_r, Kp, Kd) -> np.ndarray:
     """Numeric front door of :func:`joint_controller` (eq. 22 plus PD): the torque (n,).
-    Kp, Kd: scalars or n-vectors of non-negative gains."""
+    Kp, Kd: scalars or n-vectors of non-negative gains.
+
+    Parameters
+    ----------
+    robot : symse3.robot.Robot
+    q, dq, q_r, dq_r, ddq_r : (n,) array_like
+        Measured joints and rates; the reference and its derivatives.
+    Kp, Kd : float or (n,) array_like
+        Non-negative PD gains.
+
+    Returns
+    -------
+    (n,) ndarray
+        Joint torques (N, N m).
+
+    Raises
+    ------
+    ValueError
+        Inputs of the wrong size or not finite, or negative gains.
+
+    Examples
+    --------
+    >>> from symse3.robot import mobile_manipulator
+    >>> robot, z = mobile_manipulator(), np.zeros(9)
+    >>> q = np.array([0, 0, 0, 0, 0.6, -3, 0.3, 1, 0.2])
+    >>> bool(np.allclose(joint_torque(robot, q, z, q, z, z, 1.0, 1.0), robot.gravity(q)))
+    True
+    """
     n = robot.nq
     vals = [robot._check_numeric(x, name) for x, name in
             ((q, "q"), (dq, "dq"), (q_r, "q_r"), (dq_r, "dq_r"), (ddq_r, "ddq_r"))]
