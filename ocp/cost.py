@@ -29,6 +29,33 @@ def acceleration_cost(curve, metric=None, T=None, n: int = 16, panels: int = 4,
     ``panels`` equal panels, or on the panels between ``knots`` (e.g. the knot times of a
     spline, whose acceleration jumps there). ``metric`` defaults to ``double_geodesic(1, 1)``.
 
+    Parameters
+    ----------
+    curve : symse3.casteljau.Curve or similar
+        With ``twist(t)``, ``acceleration(t)`` ((n, 6) for n times, (omega, v)) and ``t0``, ``T``.
+    metric : symse3.metric.Metric or (6, 6) array_like, optional
+        The metric M (default M_dg(1, 1)).
+    T : float, optional
+        Duration (s) to integrate over (default ``curve.T``).
+    n : int
+        Gauss-Legendre points per panel.
+    panels : int
+        Equal panels on ``[t0, t0 + T]`` (ignored with ``knots``).
+    knots : array_like, optional
+        Panel boundaries inside the interval.
+
+    Returns
+    -------
+    float
+        J, in (rad/s^2)^2 s (rotation) and (m/s^2)^2 s (translation) weighted by M.
+
+    Raises
+    ------
+    ValueError
+        An invalid metric, n, panels or T.
+
+    Examples
+    --------
     >>> import numpy as np
     >>> from symse3 import casteljau, se3
     >>> c = casteljau.cubic(np.eye(4), np.zeros(6), se3.exp([0, 0, 1.0, 0, 0, 0]), np.zeros(6),

@@ -58,6 +58,30 @@ def sample_cases(n_cases: int, seed: int = 0) -> list[dict]:
     (rest-to-rest) for a fifth of the cases, else uniform in [0, 2] ("fast" above 1: the
     boundary speed exceeds the mean speed of the motion). Data whose De Casteljau polygon is
     undefined (a leg rotating by pi) are redrawn, so that both curves exist for every case.
+
+    Parameters
+    ----------
+    n_cases : int
+        Number of cases, >= 1.
+    seed : int
+        Seed of ``numpy.random.default_rng``.
+
+    Returns
+    -------
+    list of dict
+        Per case: ``case`` (index), ``g0``, ``gf`` (4, 4), ``X0``, ``Xf`` (6,) body twists
+        (omega, v), ``T`` (1 s), ``angle`` (rad), ``distance`` (m), ``speed``.
+
+    Raises
+    ------
+    ValueError
+        n_cases not a positive integer.
+
+    Examples
+    --------
+    >>> cases = sample_cases(3, seed=2003)
+    >>> len(cases), sorted(cases[0])[:4], cases[0]["X0"].shape
+    (3, ['T', 'X0', 'Xf', 'angle'], (6,))
     """
     if not isinstance(n_cases, (int, np.integer)) or n_cases < 1:
         raise ValueError(f"n_cases: expected a positive integer, got {n_cases!r}")
@@ -92,7 +116,29 @@ def _deviation(poses_a: np.ndarray, poses_b: np.ndarray) -> tuple[float, float]:
 
 def run_case(case: dict, N: int = 64, M=None) -> dict:
     """One row of the study (see :data:`COLUMNS`); ``M`` a positive-definite 6x6 metric matrix
-    (default M_dg(1, 1)). A plain function of picklable data, for any executor."""
+    (default M_dg(1, 1)). A plain function of picklable data, for any executor.
+
+    Parameters
+    ----------
+    case : dict
+        One entry of :func:`sample_cases`.
+    N : int
+        Intervals of the OCP discretisation.
+    M : (6, 6) array_like, optional
+        Positive-definite metric (default M_dg(1, 1)).
+
+    Returns
+    -------
+    dict
+        The :data:`COLUMNS` of the case and ``seconds`` (wall time).
+
+    Raises
+    ------
+    ValueError
+        An invalid metric.
+    symse3.ocp.SolveError
+        IPOPT did not converge.
+    """
     metric = _metric.double_geodesic() if M is None else _metric.Metric(M)
     t0 = time.perf_counter()
     opt = solve_spline(case["g0"], case["X0"], case["gf"], case["Xf"], T=case["T"], N=N,
@@ -119,6 +165,33 @@ def run(n_cases: int, seed: int = 0, workers: int | None = None, executor=None, 
     ``executor``: any ``concurrent.futures.Executor`` to use instead (e.g. a Dask cluster's
     ``client.get_executor()``). Each row's ``seconds`` is its wall time (the only entry that
     depends on how the study was run). A tqdm progress bar shows completed cases.
+
+    Parameters
+    ----------
+    n_cases : int
+        Number of cases.
+    seed : int
+        Seed of :func:`sample_cases`.
+    workers : int, optional
+        Processes (default: all cores; 1: serial).
+    executor : concurrent.futures.Executor, optional
+        Used instead of a process pool.
+    N : int
+        Intervals of the OCP discretisation.
+    M : (6, 6) array_like, optional
+        Positive-definite metric.
+    progress : bool
+        Show a tqdm bar.
+
+    Returns
+    -------
+    list of dict
+        One row per case (:func:`run_case`), in case order.
+
+    Raises
+    ------
+    ValueError, symse3.ocp.SolveError
+        As :func:`sample_cases` and :func:`run_case`.
     """
     from tqdm import tqdm
 
@@ -147,7 +220,27 @@ def run(n_cases: int, seed: int = 0, workers: int | None = None, executor=None, 
 
 
 def write_csv(rows: list[dict], path: Path) -> Path:
-    """The study table as CSV (:data:`COLUMNS` and the per-case ``seconds``)."""
+    """The study table as CSV (:data:`COLUMNS` and the per-case ``seconds``).
+
+    Parameters
+    ----------
+    rows : list of dict
+        Rows of :func:`run`.
+    path : str or pathlib.Path
+        The CSV file to write.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> row = {k: 0.0 for k in COLUMNS} | {"speed_class": "rest", "seconds": 0.1}
+    >>> path = write_csv([row], pathlib.Path(tempfile.mkdtemp()) / "study.csv")
+    >>> path.read_text().splitlines()[0].split(",")[:3]
+    ['case', 'angle', 'distance']
+    """
     path = Path(path)
     with path.open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=[*COLUMNS, "seconds"])
@@ -159,7 +252,28 @@ def write_csv(rows: list[dict], path: Path) -> Path:
 
 def summary(rows: list[dict]) -> dict:
     """Key numbers: median and maximum excess cost per structure, overall and by class (rest /
-    slow / fast boundary speed; rotation below or above 2 rad), and the largest deviations."""
+    slow / fast boundary speed; rotation below or above 2 rad), and the largest deviations.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Rows of :func:`run`.
+
+    Returns
+    -------
+    dict of str to float
+        ``"cases"``; per structure ``"<structure>: median excess"``, ``"... max excess"``,
+        ``"... share of cases within 1% of optimum"``, medians by class, ``"... max rotation
+        deviation [rad]"``, ``"... max position deviation [m]"``; ``"median seconds per case"``.
+
+    Examples
+    --------
+    >>> rows = [{f"{k}_{s}": v for s in STRUCTURES for k, v in (("excess", 0.001),
+    ...          ("rot_dev", 0.0), ("pos_dev", 0.0))} | {"speed_class": "rest", "angle": 1.0,
+    ...          "seconds": 0.5}]
+    >>> summary(rows)["double_geodesic: share of cases within 1% of optimum"]
+    1.0
+    """
     out = {"cases": len(rows)}
     for s in STRUCTURES:
         ex = np.array([r[f"excess_{s}"] for r in rows])

@@ -14,6 +14,16 @@ The report (``report.md`` and ``report.html`` from the same data) opens with the
 one row per claim, computed from the numbers just measured; then every figure with its caption
 and its files; then every number, grouped per step, with its label and unit. Adding a figure
 means adding a module with these three declarations; nothing here changes.
+
+Examples
+--------
+A step module declares, next to its ``make``:
+
+>>> NUMBERS = {"straightness": ("largest distance from the line", "m")}
+>>> CLAIMS = [Claim("the path is a straight line", "Section 6.2.1, Figure 2",
+...                 key="fig02_aligned_straightness", at_most=1e-9)]
+>>> CLAIMS[0].check({"fig02_aligned_straightness": 1.4e-17})
+(1.4e-17, True)
 """
 
 from __future__ import annotations
@@ -50,6 +60,30 @@ class Claim:
 
     Examples
     --------
+
+    Parameters
+    ----------
+    claim : str
+        What is reproduced, in a few words.
+    paper : str
+        The paper's value or statement (with its figure, equation or section), or why there is
+        none.
+    key : str
+        The full JSON key of the measured number.
+    at_most, at_least : float, optional
+        The criterion (at least one).
+    per : str, optional
+        The full key of the number to divide by.
+    quick : bool
+        Whether the criterion applies to a quick run.
+
+    Raises
+    ------
+    ValueError
+        Neither at_most nor at_least given.
+
+    Examples
+    --------
     >>> c = Claim("straight line", "Section 6.2.1", key="a", at_most=1e-9)
     >>> c.check({"a": 3e-17})
     (3e-17, True)
@@ -73,7 +107,18 @@ class Claim:
 
     def check(self, numbers: dict) -> tuple[float | None, bool | None]:
         """``(value, passed)``: the measured value (a ratio with ``per``) and whether it meets
-        the criterion; ``(None, None)`` when a number it needs was not measured."""
+        the criterion; ``(None, None)`` when a number it needs was not measured.
+
+        Parameters
+        ----------
+        numbers : dict of str to number
+            Every number measured in the run, by full key.
+
+        Returns
+        -------
+        tuple
+            ``(value, passed)``, ``(None, None)`` if not measured (or a ratio over 0).
+        """
         value = numbers.get(self.key)
         if self.per is not None:
             ref = numbers.get(self.per)
@@ -87,7 +132,32 @@ class Claim:
 
 @dataclass
 class Section:
-    """What one step contributed to the report."""
+    """What one step contributed to the report.
+
+    Attributes
+    ----------
+    name : str
+        The step's module name (``fig02_aligned``).
+    title, caption : str
+        The module docstring's first line and ``CAPTION``.
+    seconds : float
+        Wall time of the step (s).
+    images, tables, files : list of pathlib.Path
+        PNG and GIF figures, CSV tables, every file the step wrote.
+    numbers : dict
+        The step's measured numbers (its JSON).
+    labels : dict of str to (str, str)
+        ``NUMBERS``: label and unit by key without the step prefix.
+    claims : list of Claim
+        ``CLAIMS``.
+
+    Examples
+    --------
+    >>> s = Section("fig05_sample_and_hold", "Figure 5: sample and hold", "", 1.0,
+    ...             labels={"dt": ("sampling interval", "s")})
+    >>> s.short, s.label("fig05_dt"), s.label("fig05_error_mm")
+    ('Figure 5', ('sampling interval', 's'), ('error', 'mm'))
+    """
 
     name: str
     title: str
@@ -102,11 +172,28 @@ class Section:
 
     @property
     def short(self) -> str:
-        """"Figure 2", "Study", ...: the title up to its colon."""
+        """"Figure 2", "Study", ...: the title up to its colon.
+
+        Returns
+        -------
+        str
+        """
         return self.title.split(":")[0]
 
     def label(self, key: str) -> tuple[str, str]:
-        """(label, unit) of one of this step's numbers (full key)."""
+        """(label, unit) of one of this step's numbers (full key).
+
+        Parameters
+        ----------
+        key : str
+            A full key of the step's numbers.
+
+        Returns
+        -------
+        tuple of str
+            ``(label, unit)``: from ``NUMBERS``, else the key without its prefix with the unit read
+            from a suffix such as ``_mm`` or ``" [m]"`` (unit ``""`` if none).
+        """
         prefixes = (f"{self.name}_", f"{self.name}: ", f"{self.name.split('_')[0]}_")
         short = next((key[len(p):] for p in prefixes if key.startswith(p)), key)
         if short in self.labels:
@@ -119,7 +206,32 @@ class Section:
 
 def section_for(name: str, paths: list[Path], seconds: float) -> Section:
     """Collect the report section of step ``name`` from the files it wrote and the module's
-    ``CAPTION``, ``NUMBERS`` and ``CLAIMS``."""
+    ``CAPTION``, ``NUMBERS`` and ``CLAIMS``.
+
+    Parameters
+    ----------
+    name : str
+        A step of :func:`symse3.figures.steps`.
+    paths : list of pathlib.Path
+        The files the step wrote (its ``make`` return value).
+    seconds : float
+        Its wall time (s).
+
+    Returns
+    -------
+    Section
+
+    Raises
+    ------
+    ModuleNotFoundError
+        No such step.
+
+    Examples
+    --------
+    >>> section = section_for("fig02_aligned", [], 0.0)   # the files the step wrote: none yet
+    >>> section.short, len(section.claims), [v.result for v in verdicts([section])]
+    ('Figure 2', 3, ['not run', 'not run', 'not run'])
+    """
     module = importlib.import_module(f"symse3.figures.{name}")
     numbers = {}
     for p in paths:
@@ -141,7 +253,20 @@ def section_for(name: str, paths: list[Path], seconds: float) -> Section:
 
 @dataclass(frozen=True)
 class Verdict:
-    """A claim evaluated: what the verdict table shows."""
+    """A claim evaluated: what the verdict table shows.
+
+    Attributes
+    ----------
+    step : Section
+        The section that declared the claim.
+    claim : Claim
+    ours : str
+        The measured value with its unit (and, for a ratio, both numbers).
+    criterion : str
+        The criterion in words.
+    result : str
+        ``"pass"``, ``"FAIL"``, ``"not run"`` or ``"not checked (quick run)"``.
+    """
 
     step: Section
     claim: Claim
@@ -161,7 +286,28 @@ def _value(x, unit: str = "") -> str:
 
 
 def verdicts(sections: list[Section], quick: bool = False) -> list[Verdict]:
-    """Every claim of every section, evaluated on the numbers of all sections."""
+    """Every claim of every section, evaluated on the numbers of all sections.
+
+    Parameters
+    ----------
+    sections : list of Section
+        The steps of the run; claims may name numbers of any of them.
+    quick : bool
+        A quick run: claims with ``quick=False`` are not checked.
+
+    Returns
+    -------
+    list of Verdict
+        In the order of the sections and their claims.
+
+    Examples
+    --------
+    >>> s = Section("fig99_demo", "Figure 99: demo", "", 0.0, numbers={"fig99_demo_err_m": 2e-12},
+    ...             claims=[Claim("exact", "Section 9", key="fig99_demo_err_m", at_most=1e-9)])
+    >>> v = verdicts([s])[0]
+    >>> v.ours, v.criterion, v.result
+    ('2e-12 m', 'err ≤ 1e-09 m', 'pass')
+    """
     numbers = {k: v for s in sections for k, v in s.numbers.items()}
     owner = {k: s for s in sections for k in s.numbers}
     out = []
@@ -345,7 +491,24 @@ def _rel(path: Path, out: Path) -> str:
 
 def write(sections: list[Section], out: Path, total_seconds: float,
           quick: bool = False) -> list[Path]:
-    """Write ``out/report.md`` and ``out/report.html``; return their paths."""
+    """Write ``out/report.md`` and ``out/report.html``; return their paths.
+
+    Parameters
+    ----------
+    sections : list of Section
+        In report order.
+    out : pathlib.Path
+        The folder the steps wrote into (links are relative to it).
+    total_seconds : float
+        Wall time of the run (s).
+    quick : bool
+        Whether the run was ``--quick``.
+
+    Returns
+    -------
+    list of pathlib.Path
+        ``[report.md, report.html]``.
+    """
     md, page = out / "report.md", out / "report.html"
     md.write_text(_markdown(sections, out, total_seconds, quick))
     page.write_text(_html(sections, out, total_seconds, quick))
