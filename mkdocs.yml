@@ -88,3 +88,4 @@ nav:
       - symse3.sim: api/sim.md
       - symse3.codegen: api/codegen.md
       - symse3.codegen_robot: api/codegen_robot.md
+      - symse3.report: api/report.md

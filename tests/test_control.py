@@ -1,6 +1,7 @@
 """The workspace controller of Prop. 3 (symse3.control) on the fully actuated unit-inertia body.
 
-Plant (design.md, M = I): ``gdot = g X``, ``Xdot = coad(X) X + f`` with ``f = f_FF + f_PD``.
+Plant (M = I, docs/conventions.md): ``gdot = g X``, ``Xdot = coad(X) X + f``,
+``f = f_FF + f_PD``.
 The closed loop is integrated with RKMK4 (classical RK4 on ``(Theta, X)``, ``Theta' =
 J_r(Theta)^-1 X``, reconstruction ``g exp(Theta)``), one ``casadi.Function`` per step, a whole run
 by ``mapaccum`` (and ``map`` over initial conditions).
@@ -94,7 +95,7 @@ def _syms():
 
 
 def _plant_rhs(ref, wrench, g, X, t, gains):
-    """Xdot = coad(X) X + f (Euler-Poincare, M = I, design.md)."""
+    """Xdot = coad(X) X + f (Euler-Poincare, M = I, docs/conventions.md)."""
     gr, Xr, dXr = ref(t)
     return se3.coad(X) @ X + wrench(g, X, gr, Xr, dXr, *gains)
 

@@ -3,7 +3,7 @@
 Pinocchio parses the URDF and merges fixed joints (model separated from computation, as in
 Pinocchio); this module copies the constants the symbolic algorithms (``algorithms.py``) need into
 plain numpy arrays in our conventions: twists and spatial inertias in (omega, v) order
-(design.md), poses as 4x4 matrices.
+(docs/conventions.md), poses as 4x4 matrices.
 """
 
 from __future__ import annotations

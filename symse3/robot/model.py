@@ -43,7 +43,7 @@ class Robot:
 
     Build it with :meth:`from_urdf` (or :func:`symse3.robot.mobile_manipulator`). Joint
     coordinates are one number per joint (angle or displacement, also for continuous joints);
-    ``nq`` is their count. Twists are body twists in (omega, v) order (design.md).
+    ``nq`` is their count. Twists are body twists in (omega, v) order (docs/conventions.md).
 
     >>> from symse3.robot import mobile_manipulator
     >>> robot = mobile_manipulator()
