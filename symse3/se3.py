@@ -13,9 +13,9 @@ a wrong shape, a non-finite entry or a rotation block that is not a rotation rai
 
 Examples
 --------
->>> xi = np.array([0.0, 0.0, np.pi / 2, 1.0, 0.0, 0.0])   # (omega, v): a quarter turn about z
->>> g = exp(xi)
->>> g[:3, 3].round(6)                                      # the screw motion's end point
+>>> xi = np.array([0.0, 0.0, np.pi / 2, 1.0, 0.0, 0.0])  # (omega, v): a quarter turn
+>>> g = exp(xi)                                          # the screw motion's end pose
+>>> g[:3, 3].round(6)
 array([0.63662, 0.63662, 0.     ])
 >>> bool(np.allclose(log(g), xi)), bool(np.allclose(Ad(g) @ xi, xi))
 (True, True)
