@@ -1,9 +1,11 @@
-"""The reproduction report and the speed step of ``symse3 reproduce``."""
+"""The reproduction report (a verdict first, the figures, the numbers) and the speed step."""
 
 import csv
 import json
 
-from symse3 import report
+import pytest
+
+from symse3 import figures, report
 from symse3.figures import study_speed
 
 
@@ -20,8 +22,65 @@ def test_speed_step_measures_ratios_and_the_report_carries_them(tmp_path):
 
     section = report.section_for("study_speed", paths, seconds=1.5)
     assert section.images and section.tables and section.numbers == numbers
-    md, page = report.write([section], tmp_path, total_seconds=2.0)
-    text = md.read_text()
-    assert "| study_speed | speedup_SE3_exp |" in text
+    md, page = report.write([section], tmp_path, total_seconds=2.0, quick=True)
+    text, html = md.read_text(), page.read_text()
+    # the numbers with their labels and units, not raw keys
+    assert "| pin.exp6 from Python / generated C |" in text
+    assert "speedup_SE3_exp" not in text
+    # a quick run's timings are not judged against the full-run targets
+    assert text.count("**not checked (quick run)**") == len(study_speed.CLAIMS)
     assert "![study_speed](study_speed.png)" in text and "in 2 s" in text
-    assert "<img src='study_speed.png'" in page.read_text()
+    assert "<img src='study_speed.png'" in html and "href='study_speed.pdf'" in html
+
+
+def _section(tmp_path, rows: int) -> report.Section:
+    table = tmp_path / "study_demo.csv"
+    with table.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["run", "error_mm"])
+        w.writerows([i, 0.5 * i] for i in range(rows))
+    claims = [report.Claim("small error", "Section 9", key="study_demo: error_mm", at_most=1.0),
+              report.Claim("halved", "ours", key="study_demo: a", per="study_demo: b",
+                           at_most=0.5),
+              report.Claim("needs the full run", "ours", key="study_demo: a", at_least=10.0,
+                           quick=False),
+              report.Claim("not measured", "ours", key="study_demo: missing", at_least=0.0)]
+    numbers = {"study_demo: error_mm": 2.5, "study_demo: a": 1.0, "study_demo: b": 4.0}
+    return report.Section("study_demo", "Study: a demo", "What it shows.", 0.1,
+                          tables=[table], files=[table], numbers=numbers,
+                          labels={"a": ("part", "s"), "b": ("whole", "s")}, claims=claims)
+
+
+def test_verdict_rows_are_computed_from_the_numbers(tmp_path):
+    found = report.verdicts([_section(tmp_path, 3)], quick=True)
+    assert [v.result for v in found] == ["FAIL", "pass", "not checked (quick run)", "not run"]
+    assert found[0].ours == "2.5 mm" and found[0].criterion == "error ≤ 1 mm"
+    assert found[1].ours == "0.25 = 1 s / 4 s"
+    assert [v.result for v in report.verdicts([_section(tmp_path, 3)])][2] == "FAIL"
+
+
+def test_a_truncated_table_says_so_and_links_its_csv(tmp_path):
+    md, page = report.write([_section(tmp_path, 72)], tmp_path, total_seconds=1.0)
+    html = page.read_text()
+    assert f"the first {report.MAX_ROWS} of its 72 rows (all of them in <a href='study_demo.csv'>" \
+        in html
+    assert html.count("<tr>") == 1 + 4 + (1 + report.MAX_ROWS) + 1 + 3  # verdict, CSV, numbers
+    assert "<div class='scroll'><table>" in html  # wide tables scroll inside their box
+    assert f"first {report.MAX_ROWS} of 72 rows shown" in md.read_text()
+    # the verdict comes first, the detailed numbers last
+    assert html.index("id='verdict'") < html.index("id='figures'") < html.index("id='numbers'")
+    assert "Verdict: 1 of 4 claims pass, 2 fail, 1 not checked" in html
+
+
+def test_claim_needs_a_criterion():
+    with pytest.raises(ValueError, match="at_most, at_least"):
+        report.Claim("x", "y", key="k")
+
+
+@pytest.mark.parametrize("name", figures.steps())
+def test_every_step_declares_its_claims_and_labels(name):
+    """A new step adds rows to the verdict: its module declares CAPTION, CLAIMS and NUMBERS."""
+    section = report.section_for(name, [], 0.0)
+    assert section.caption and section.claims and section.labels, name
+    for label, unit in section.labels.values():
+        assert label and isinstance(unit, str)
