@@ -85,7 +85,9 @@ def _rows(quick: bool):
 def make(out: Path, quick: bool = False) -> list[Path]:
     """Measure, write ``study_speed.csv``, a bar chart and the key numbers."""
     rows = list(_rows(quick))
-    result = sim.simulate(duration=2.0 if quick else None)  # the paper setting, 6 s at 1 kHz
+    # the paper setting, 6 s at 1 kHz; the median of 5 runs, as bench/bench_sim.py
+    runs = [sim.simulate(duration=2.0 if quick else None) for _ in range(5)]
+    result = sorted(runs, key=lambda r: r.wall_time)[2]
     table = out / "study_speed.csv"
     with table.open("w", newline="") as fh:
         w = csv.writer(fh)
