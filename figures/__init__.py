@@ -4,8 +4,14 @@ Each module here whose name starts with ``fig`` or ``study`` defines
 
     make(out: pathlib.Path, quick: bool = False) -> list[pathlib.Path]
 
-which writes its files (PNG and PDF for figures, CSV for tables) into ``out`` and returns their
-paths. ``python -m symse3.figures`` and ``symse3 reproduce`` run them all, in name order.
+which writes its files (PNG and PDF for figures, CSV for tables, a JSON file of the numbers it
+measured) into ``out`` and returns their paths, and declares what the report shows of it
+(:mod:`symse3.report`): ``CAPTION`` (what the paper shows, what ours shows), ``NUMBERS``
+(``{key: (label, unit)}`` of its JSON numbers) and ``CLAIMS`` (a list of
+:class:`symse3.report.Claim`: the paper's statements it reproduces, each with the measured
+number that tests it and the criterion; these are the rows of the report's verdict table).
+``python -m symse3.figures`` and ``symse3 reproduce`` run them all, in name order. The package
+is the repository's top-level folder ``figures/``, installed as ``symse3.figures``.
 """
 
 from __future__ import annotations
