@@ -11,8 +11,12 @@ validation:
   anchors: warn
 exclude_docs: |
   _griffe/
+  _hooks/
+hooks:
+  - docs/_hooks/site.py
 theme:
   name: material
+  font: false  # the system fonts: no request to a font service
   features:
     - navigation.sections
     - navigation.top
@@ -27,10 +31,13 @@ markdown_extensions:
       generic: true
   - pymdownx.highlight
   - pymdownx.superfences
-# MathJax is loaded by the reader's browser from the CDN; building the site needs no network.
+# MathJax is served with the site (copied from the mathjax package by docs/_hooks/site.py): the
+# site renders its formulas offline and loads nothing from the network.
 extra_javascript:
   - javascripts/mathjax.js
-  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
+  - javascripts/mathjax/tex-chtml.js
+extra_css:
+  - stylesheets/extra.css
 plugins:
   - search
   - mkdocstrings:
@@ -68,7 +75,6 @@ nav:
       - Differential IK (Section 6.2.3): ik.md
       - Workspace control (Section 4): control.md
       - Closed-loop simulator (Section 6.3): simulator.md
-      - Figures 9-10 and the control study: study-control.md
       - Workspace vs joint control (Figures 9–10, study): study-control.md
       - Concurrency and caching: concurrency.md
   - Benchmarks: benchmarks.md
@@ -77,10 +83,11 @@ nav:
       - symse3.se3: api/se3.md
       - symse3.metric: api/metric.md
       - symse3.casteljau: api/casteljau.md
-      - ocp: api/ocp.md
+      - symse3.ocp: api/ocp.md
       - symse3.robot: api/robot.md
       - symse3.ik: api/ik.md
       - symse3.control: api/control.md
       - symse3.sim: api/sim.md
       - symse3.codegen: api/codegen.md
       - symse3.codegen_robot: api/codegen_robot.md
+      - symse3.report: api/report.md

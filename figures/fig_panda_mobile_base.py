@@ -17,8 +17,9 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from figures._style import save
 from symse3 import casteljau, se3, sim, so3
+from symse3.figures._style import save
+from symse3.report import Claim
 from symse3.robot import Robot, example_robots
 
 NEEDS = example_robots.DISTRIBUTION
@@ -38,6 +39,27 @@ tenth of a millimetre while the robot moves (the base travels about a metre).
 """
 
 STEM = "fig_panda_mobile_base"
+NUMBERS = {
+    "initial_error_deg": ("initial rotation error", "deg"),
+    "initial_error_mm": ("initial translation error", "mm"),
+    "final_error_deg": ("final rotation error", "deg"),
+    "final_error_mm": ("final translation error", "mm"),
+    "max_error_after_3s_deg": ("largest rotation error after 3 s", "deg"),
+    "max_error_after_3s_mm": ("largest translation error after 3 s", "mm"),
+    "time_to_1_percent_s": ("time until the error stays below 1 % of its initial value", "s"),
+    "base_travel_m": ("base travel", "m"),
+    "base_turn_deg": ("base turn", "deg"),
+    "peak_torque_Nm": ("peak commanded torque", "N m"),
+    "real_time_factor": ("simulated seconds per wall-clock second", ""),
+}
+CLAIMS = [
+    Claim("the workspace controller on another arm recovers from an initial error",
+          "Prop. 3 (exponential convergence for any robot whose pull-back realises the wrench); "
+          "not a figure of the paper", key=f"{STEM}_max_error_after_3s_mm", at_most=1.0,
+          quick=False),
+    Claim("the holonomic base carries the arm", "Section 5 (a redundant chain: base and arm "
+          "share the motion)", key=f"{STEM}_base_travel_m", at_least=0.5, quick=False),
+]
 URDF = "panda_description/urdf/panda.urdf"
 TIP = "panda_hand_tcp"
 #: ASSUMED platform under the arm (none in the URDF): 40 kg, COM 15 cm below the arm's base,

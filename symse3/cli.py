@@ -23,7 +23,11 @@ import sys
 import time
 from pathlib import Path
 
+from symse3 import __version__
+
 REPO = Path(__file__).resolve().parent.parent
+#: benchmarks that ``symse3 bench`` runs only when named with --only
+OPT_IN_BENCHMARKS = {"native"}
 
 
 class UserError(Exception):
@@ -58,8 +62,7 @@ def _need_compiler(what: str) -> None:
 def _reproduce(args) -> int:
     from tqdm import tqdm
 
-    import figures
-    from symse3 import report
+    from symse3 import figures, report
 
     out = Path(args.out)
     names = figures.steps()
@@ -90,7 +93,7 @@ def _reproduce(args) -> int:
         sections.append(report.section_for(name, paths, time.perf_counter() - t0))
     bar.close()
     total = time.perf_counter() - start
-    written = report.write(sections, out, total)
+    written = report.write(sections, out, total, quick=args.quick)
     for why in skipped:  # also with --quiet: the report lacks these steps
         print(f"symse3: skipped {why}", file=sys.stderr)
     if not args.quiet:
@@ -113,6 +116,8 @@ def _bench(args) -> int:
             raise UserError(f"unknown benchmark(s) {', '.join(unknown)}; available: "
                             f"{', '.join(available)}")
         scripts = [s for s in scripts if any(n in s.stem for n in args.only)]
+    else:  # opt-in: minutes of C++ compilation (symse3 bench --only native)
+        scripts = [s for s in scripts if s.stem.removeprefix("bench_") not in OPT_IN_BENCHMARKS]
     _need_compiler("symse3 bench")  # every benchmark times generated C
     for script in scripts:
         print(f"== {script.stem}", flush=True)
@@ -201,9 +206,10 @@ scipy), medians and ratios measured side by side in one run. Results are in docs
 
 _BENCH_EXAMPLES = """\
 examples:
-  symse3 bench                  # all of them (a few minutes)
+  symse3 bench                  # all but native (a few minutes)
   symse3 bench --only se3       # bench_se3.py only
   symse3 bench --only dynamics ik
+  symse3 bench --only native    # Pinocchio's C++ beside our C (opt-in: compiles for minutes)
 
 benchmarks: {benches}"""
 
@@ -235,7 +241,7 @@ def _bench_names() -> str:
 
 def _step_names() -> str:
     try:
-        import figures
+        from symse3 import figures
 
         return ", ".join(figures.steps())
     except ImportError:
@@ -252,6 +258,7 @@ def parser() -> argparse.ArgumentParser:
         epilog=_MAIN_EXAMPLES,
         formatter_class=raw,
     )
+    p.add_argument("--version", action="version", version=f"symse3 {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="{reproduce,bench,codegen}")
 
     r = sub.add_parser("reproduce", help="make every figure and study of the paper, and the report",

@@ -16,10 +16,10 @@ import threading
 import numpy as np
 import pytest
 
-from ocp import study as ocp_study
-from ocp.spline import solve_spline, solve_spline_through
 from symse3 import casteljau, codegen, ik, se3, sim, so3
 from symse3 import metric as _metric
+from symse3.ocp import study as ocp_study
+from symse3.ocp.spline import solve_spline, solve_spline_through
 from symse3.robot import mobile_manipulator
 
 THREADS = 4
@@ -196,7 +196,7 @@ def test_ocp_study_on_threads_and_dask(dask_executor):
 def test_control_study_on_threads_and_dask(dask_executor):
     """Runs of the quick study (Fig. 2 reference, 1 s each) in generated C: the three
     controllers on the reference, without and with drift."""
-    from figures import study_control
+    from symse3.figures import study_control
 
     combos = [c for c in study_control.combinations(quick=True)
               if c[1] == "on_reference" and c[2] in ("none", "drift")]

@@ -13,8 +13,8 @@ import pinocchio as pin
 import pytest
 from _pin_reference import compare, reduced_model
 
-from figures import StepSkipped, fig_panda_mobile_base, run
 from symse3 import casteljau, se3, sim, so3
+from symse3.figures import StepSkipped, fig_panda_mobile_base, run
 from symse3.robot import Robot, example_robots
 
 needs_erd = pytest.mark.skipif(not example_robots.available(),

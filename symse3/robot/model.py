@@ -75,7 +75,8 @@ class Robot:
     Build it with :meth:`from_urdf` (or :func:`symse3.robot.mobile_manipulator`). Joint
     coordinates are one number per free joint (angle or displacement, also for continuous
     joints); ``nq`` is their count, ``joint_names`` their names in order, ``locked`` the URDF's
-    joints held fixed (name -> value). Twists are body twists in (omega, v) order (design.md).
+    joints held fixed (name -> value). Twists are body twists in (omega, v) order
+    (docs/conventions.md).
 
     >>> from symse3.robot import mobile_manipulator
     >>> robot = mobile_manipulator()
