@@ -13,7 +13,9 @@ angles uniform in [0, pi), unit-size translations):
   traffic, perfect branch prediction: the best case);
 * ``pin.exp6`` / ``pin.log6`` called from Python once per pose with numpy input, as a user
   would (twists already in Pinocchio's (v, omega) order, poses as 4x4 arrays);
-* our numpy front door ``se3.exp(xi)`` / ``se3.log(g)`` per call (input checks included).
+* our numpy front door ``se3.exp(xi)`` / ``se3.log(g)`` per call (input checks included), and
+  on a batch of BATCH inputs in one call (``(n, 6)`` twists, ``(n, 4, 4)`` poses: one call of
+  generated C, checks included).
 
 The implementations are timed in interleaved rounds (so a change of machine load hits all of
 them alike); the table gives medians over rounds, and the ratio column the median over rounds of
@@ -38,6 +40,10 @@ from symse3 import codegen, se3
 
 N = 100_000
 SMALL = 1_000  # a batch whose inputs and outputs stay in the CPU cache
+BATCH = 10_000  # a batch for the numpy front door
+#: targets: one numeric call at most this many seconds; a batch per element at least this many
+#: times faster than pin per call
+SINGLE_TARGET, BATCH_TARGET = 5e-6, 5.0
 
 
 def random_twists(n: int, rng) -> np.ndarray:
@@ -68,7 +74,10 @@ def measure(rounds: int, per_call: int, rng) -> dict[tuple[str, str], list[float
     poses = lib[exp_map.name()](xis).full()  # (4, 4N), pose k in columns 4k..4k+3
     pose_list = [np.ascontiguousarray(poses[:, 4 * k:4 * k + 4]) for k in range(per_call)]
     nu_list = [np.ascontiguousarray(se3.to_pin(xis[:, k])) for k in range(per_call)]
-    few = max(per_call // 20, 100)  # our numpy front door is slow: fewer calls
+    few = per_call
+    xi_rows = np.ascontiguousarray(xis[:, :BATCH].T)  # (BATCH, 6)
+    pose_rows = np.ascontiguousarray(poses[:, :4 * BATCH].reshape(4, BATCH, 4).transpose(1, 0, 2))
+    se3.exp(xi_rows), se3.log(pose_rows)  # compiled on first use, outside the timing
 
     # the batch computes what Pinocchio computes
     logs = lib[log_map.name()](poses).full()
@@ -93,6 +102,8 @@ def measure(rounds: int, per_call: int, rng) -> dict[tuple[str, str], list[float
             lambda: median_per_call(lambda: [pin.exp6(nu) for nu in nu_list], per_call, 3),
         ("exp", "symse3 se3.exp from Python, per call (numpy input)"):
             lambda: median_per_call(lambda: [se3.exp(xis[:, k]) for k in range(few)], few, 3),
+        ("exp", f"symse3 se3.exp from Python, a batch ({BATCH:,}, 6) in one call"):
+            lambda: median_per_call(lambda: se3.exp(xi_rows), BATCH, 3),
         ("log", f"generated C, map({N}), C loop"):
             lambda: codegen.time_c(log_map, [P], inner=1, repeats=5) / N,
         ("log", f"generated C, map({N}), called from Python"):
@@ -106,6 +117,8 @@ def measure(rounds: int, per_call: int, rng) -> dict[tuple[str, str], list[float
             lambda: median_per_call(lambda: [pin.log6(g) for g in pose_list], per_call, 3),
         ("log", "symse3 se3.log from Python, per call (numpy input)"):
             lambda: median_per_call(lambda: [se3.log(g) for g in pose_list[:few]], few, 3),
+        ("log", f"symse3 se3.log from Python, a batch ({BATCH:,}, 4, 4) in one call"):
+            lambda: median_per_call(lambda: se3.log(pose_rows), BATCH, 3),
     }
     samples: dict[tuple[str, str], list[float]] = {key: [] for key in impls}
     for _ in range(rounds):
@@ -144,6 +157,16 @@ def main(argv=None) -> None:
         verdict = "meets" if ratio >= 10 else "MISSES"
         print(f"{op}: generated C (batch of {N:,}, C loop) is {ratio:.1f}x faster per evaluation "
               f"than pin.{op}6 called from Python ({verdict} the 10x target)")
+        single = statistics.median(samples[(op, f"symse3 se3.{op} from Python, per call "
+                                                "(numpy input)")])
+        verdict = "meets" if single <= SINGLE_TARGET else "MISSES"
+        print(f"{op}: one numeric se3.{op} call takes {single * 1e6:.2f} us ({verdict} the "
+              f"{SINGLE_TARGET * 1e6:.0f} us target)")
+        batch = next(v for k, v in samples.items() if k[0] == op and "a batch" in k[1])
+        ratio = statistics.median(a / b for a, b in zip(p, batch, strict=True))
+        verdict = "meets" if ratio >= BATCH_TARGET else "MISSES"
+        print(f"{op}: se3.{op} on a batch of {BATCH:,} is {ratio:.1f}x faster per element than "
+              f"pin.{op}6 per call from Python ({verdict} the {BATCH_TARGET:.0f}x target)")
 
 
 if __name__ == "__main__":

@@ -185,14 +185,17 @@ def dual(*kinds: str, name: str | None = None, singular=None):
             if len(args) != len(kinds):
                 raise TypeError(
                     f"{builder.__name__}() takes {len(kinds)} arguments, got {len(args)}")
-            if is_symbolic(*args):
-                checked = [
-                    check_symbolic(a, k, n) if isinstance(a, SYMBOLIC)
-                    else ca.DM(check_numeric(a, k, n))
-                    for a, k, n in zip(args, kinds, names, strict=True)
-                ]
-                return builder(*checked)
-            return front_door(*args)
+            for a in args:  # a loop, not is_symbolic(*args): numeric calls are hot
+                if isinstance(a, SYMBOLIC):
+                    break
+            else:
+                return front_door(*args)
+            checked = [
+                check_symbolic(a, k, n) if isinstance(a, SYMBOLIC)
+                else ca.DM(check_numeric(a, k, n))
+                for a, k, n in zip(args, kinds, names, strict=True)
+            ]
+            return builder(*checked)
 
         public.function = compiled
         public.builder = builder

@@ -130,13 +130,27 @@ class FrontDoor:
     # -- a call -----------------------------------------------------------------------------
 
     def __call__(self, *args):
+        # one value per argument: the fast path of single calls (every operation counts: a
+        # call costs a few microseconds)
+        flats = []
+        for i, x in enumerate(args):
+            a = x if type(x) is np.ndarray and x.dtype == np.float64 else self._array(x, i)
+            if a.shape not in self._single[i]:
+                return self._batch(args)
+            flats.append(a)
+        outs = self.backend().call1(flats)
+        if outs[-1][0] != 0:  # the status (NaN counts as nonzero)
+            self._diagnose([(a, None) for a in flats], (), [0], outs[-1])
+        if self._one_output:
+            tail = self._tails[0]
+            return float(outs[0][0]) if tail is None else outs[0].reshape(tail).copy()
+        return tuple(float(o[0]) if tail is None else o.reshape(tail).copy()
+                     for o, tail in zip(outs, self._tails, strict=False))
+
+    def _batch(self, args):
+        """A call with leading batch dimensions (see the module docstring)."""
         items = [self._split(a, i) for i, a in enumerate(args)]
         leads = [lead for _, lead in items if lead is not None]
-        if not leads:  # one item: the fast path of single calls
-            *outs, status = self.backend().call1([a for a, _ in items])
-            if status[0] != 0:
-                self._diagnose(items, (), [0], status)
-            return self._shaped(outs, None)
         items = [(a.reshape(-1, size), lead) for (a, lead), size in zip(items, self.sizes,
                                                                         strict=True)]
         shape = np.broadcast_shapes(*leads)
@@ -159,12 +173,12 @@ class FrontDoor:
         return self._shaped(outs, shape)
 
     def _split(self, x, i: int):
-        """(C-contiguous float64 array, leading shape, or None for a single value) of argument
-        i; ValueError for a shape that is neither."""
+        """(float64 array, leading shape or None for a single value) of argument i, C-contiguous
+        for a batch; ValueError for a shape that is neither."""
         a = x if type(x) is np.ndarray and x.dtype == np.float64 else self._array(x, i)
         s = a.shape
         if s in self._single[i]:
-            return np.ascontiguousarray(a), None
+            return a, None
         r, c = self.shapes[i]
         if c == 1 and r == 1:
             return np.ascontiguousarray(a), s
@@ -213,6 +227,17 @@ class FrontDoor:
                 raise ValueError(f"{self.builder.__name__}: the input is at a singularity of this "
                                  f"map (the result is not finite){where}")
 
+    @functools.cached_property
+    def _tails(self):
+        """The numpy shape of each output of one item (None: a float)."""
+        self.function  # noqa: B018 (sets out_shapes)
+        return [None if (r, c) == (1, 1) else ((r,) if c == 1 else (r, c))
+                for r, c in self.out_shapes]
+
+    @functools.cached_property
+    def _one_output(self) -> bool:
+        return len(self._tails) == 1
+
     def _shaped(self, outs, shape):
         """numpy results: a float or (r,) or (r, c) for a single call, with ``shape`` in front
         for a batch."""
@@ -257,7 +282,7 @@ class _VirtualMachine:
         return self.function.map(n) if n > 1 else self.function
 
     def call1(self, inputs):
-        return [o.ravel() for o in self.evaluate(1, [x.reshape(1, -1) for x in inputs],
+        return [o.ravel() for o in self.evaluate(1, [np.reshape(x, (1, -1)) for x in inputs],
                                                  [0] * len(inputs))]
 
     def evaluate(self, n, inputs, strides):

@@ -103,6 +103,13 @@ CASADI_SYMBOL_EXPORT casadi_int %(f)s_batch(casadi_int n, const casadi_real** ar
   }
   return 0;
 }
+/* the same with its seven arguments in one array: a call from Python then converts one
+   argument instead of seven */
+CASADI_SYMBOL_EXPORT casadi_int %(f)s_batch_packed(void* const* p) {
+  return %(f)s_batch(*(const casadi_int*)p[0], (const casadi_real**)p[1],
+                     (const casadi_int*)p[2], (casadi_real**)p[3], (const casadi_int*)p[4],
+                     (casadi_int*)p[5], (casadi_real*)p[6]);
+}
 """
 
 
@@ -148,32 +155,34 @@ class BatchFunction:
 
     def _allocate_single(self):
         """Staging arrays whose addresses are set once: for one item, copying the values in and
-        out costs less than handing over the addresses of new arrays (0.3 us vs 1.5 us each)."""
+        out costs less than handing over the addresses of new arrays (0.3 us vs 1.5 us each),
+        and the seven arguments of the loop are packed into one array."""
         f = self.function
         ins = [np.zeros(max(f.nnz_in(i), 1)) for i in range(self.n_in)]
         outs = [np.zeros(max(m, 1)) for m in self.nnz_out]
         arg = (ctypes.c_void_p * max(self.n_in, 1))(*[x.ctypes.data for x in ins])
         res = (ctypes.c_void_p * max(self.n_out, 1))(*[o.ctypes.data for o in outs])
         strides = np.zeros(max(self.n_in, 1), dtype=np.int64)
+        one = np.ones(1, dtype=np.int64)
         iw, w = np.zeros(self._sizes[2], dtype=np.int64), np.zeros(self._sizes[3])
-        # the call's arguments as ctypes objects, made once: ctypes then converts nothing
-        args = [ctypes.c_longlong(1)] + [ctypes.c_void_p(p) for p in (
-            ctypes.addressof(arg), strides.ctypes.data, ctypes.addressof(res),
-            strides.ctypes.data, iw.ctypes.data, w.ctypes.data)]
-        entry = self._dll[f"{self.function.name()}_batch"]  # a pointer without argtypes
+        packed = (ctypes.c_void_p * 7)(
+            one.ctypes.data, ctypes.addressof(arg), strides.ctypes.data, ctypes.addressof(res),
+            strides.ctypes.data, iw.ctypes.data, w.ctypes.data)
+        entry = self._dll[f"{self.function.name()}_batch_packed"]  # without argtypes: no checks
         entry.restype = ctypes.c_longlong
-        return ins, outs, (arg, res, strides, iw, w), entry, args
+        keep = (arg, res, strides, one, iw, w, packed)  # alive as long as the pointers
+        return ins, outs, keep, entry, ctypes.byref(packed)
 
     def call1(self, inputs) -> list[np.ndarray]:
-        """The outputs (flat copies) of one item; ``inputs`` arrays of its nonzeros (any shape
-        with that many entries in order)."""
-        ins, outs, _, entry, args = self._single.get()
+        """One item: ``inputs`` arrays of its nonzeros (any shape, that many entries in order);
+        returns this thread's staging arrays of the outputs, overwritten by its next call
+        (copy what you keep)."""
+        ins, outs, _, entry, packed = self._single.get()
         for buf, x in zip(ins, inputs, strict=True):
-            buf[...] = x.reshape(-1)
-        failed = entry(*args)
-        if failed:
+            buf[...] = x if x.ndim == 1 else x.reshape(-1)
+        if entry(packed):
             raise RuntimeError(f"{self.function.name()}: the generated code failed")
-        return [o.copy() for o in outs]
+        return outs
 
     def evaluate(self, n: int, inputs, strides, outputs=None) -> list[np.ndarray]:
         """Outputs (n, nnz_j) of n items; ``outputs`` may be preallocated C-contiguous arrays of
