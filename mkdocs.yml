@@ -89,5 +89,6 @@ nav:
       - symse3.control: api/control.md
       - symse3.sim: api/sim.md
       - symse3.codegen: api/codegen.md
+      - symse3.cfunction: api/cfunction.md
       - symse3.codegen_robot: api/codegen_robot.md
       - symse3.report: api/report.md

@@ -92,6 +92,7 @@ class FrontDoor:
                         for r, c in self.shapes]
         self._lock = threading.Lock()
         self._backend = None
+        self._call1 = self._first_call1  # replaced by the backend's call1 once it is built
 
     # -- the Function -----------------------------------------------------------------------
 
@@ -127,6 +128,11 @@ class FrontDoor:
                     self._backend = _compile(self.function)
         return self._backend
 
+    def _first_call1(self, flats):
+        backend = self.backend()
+        self._call1 = backend.call1
+        return backend.call1(flats)
+
     # -- a call -----------------------------------------------------------------------------
 
     def __call__(self, *args):
@@ -138,7 +144,7 @@ class FrontDoor:
             if a.shape not in self._single[i]:
                 return self._batch(args)
             flats.append(a)
-        outs = self.backend().call1(flats)
+        outs = self._call1(flats)
         if outs[-1][0] != 0:  # the status (NaN counts as nonzero)
             self._diagnose([(a, None) for a in flats], (), [0], outs[-1])
         if self._one_output:

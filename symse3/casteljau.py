@@ -652,21 +652,6 @@ def spline(poses, twists, times, structure: str) -> Curve:
 # Sample and hold: piecewise screw motion (Section 6.2.2)
 # --------------------------------------------------------------------------------------------
 
-@functools.cache
-def _screw_steps() -> ca.Function:
-    """(g_k, g_{k+1}, h) -> log(g_k^-1 g_{k+1}) / h  (eq. 24 divided by the step)."""
-    g, h = ca.SX.sym("g", 4, 4), ca.SX.sym("h", 4, 4)
-    dt = ca.SX.sym("dt")
-    return ca.Function("screw_step", [g, h, dt], [se3.log(_relative(g, h)) / dt])
-
-
-@functools.cache
-def _screw_points() -> ca.Function:
-    """(g_k, V_k, s) -> g_k exp(s V_k)  (eq. 25)."""
-    g, V, s = ca.SX.sym("g", 4, 4), ca.SX.sym("V", 6), ca.SX.sym("s")
-    return ca.Function("screw_point", [g, V, s], [g @ se3.exp(s * V)])
-
-
 @dataclass
 class SampledCurve:
     """A continuous piecewise screw motion: ``g(t_k + s) = poses[k] exp(s twists[k])``.
@@ -688,9 +673,12 @@ class SampledCurve:
     twists: np.ndarray
 
     def _index(self, t):
-        ts = np.asarray(t, dtype=float)
-        if ts.ndim > 1 or not np.all(np.isfinite(ts)):
-            raise ValueError(f"t: expected a finite float or 1-D array of times, got {t!r}")
+        try:
+            ts = np.asarray(t, dtype=float)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"t: expected a float or an array of times, got {t!r}") from err
+        if not np.all(np.isfinite(ts)):
+            raise ValueError(f"t: expected finite times, got {t!r}")
         lo, hi = self.times[0], self.times[-1]
         tol = _DOMAIN_TOL * max(1.0, abs(lo), abs(hi))
         if ts.size and (ts.min() < lo - tol or ts.max() > hi + tol):
@@ -716,13 +704,9 @@ class SampledCurve:
             Times that are not finite or outside the domain.
         """
         ts, k = self._index(t)
-        tt, kk = np.atleast_1d(ts), np.atleast_1d(k)
-        n = tt.size
-        f = _screw_points().map(n) if n > 1 else _screw_points()
-        out = np.array(f(np.hstack(self.poses[kk]), self.twists[kk].T,
-                         (tt - self.times[kk]).reshape(1, -1)))
-        out = out.reshape(4, n, 4).transpose(1, 0, 2)
-        return out[0] if ts.ndim == 0 else out
+        # g_k exp(s V_k), one batch of the compiled exp and product for all times
+        return se3.compose(self.poses[k], se3.exp((ts - self.times[k])[..., None]
+                                                  * self.twists[k]))
 
     def twist(self, t):
         """The held body twist V_k at t (right-continuous; the last one at the end time).
@@ -795,7 +779,6 @@ def sample_and_hold(curve: Curve, dt: float) -> SampledCurve:
     times = curve.t0 + np.minimum(np.arange(steps + 1) * dt, curve.T)
     times[-1] = curve.t0 + curve.T
     poses = curve.pose(times)
-    f = _screw_steps().map(steps) if steps > 1 else _screw_steps()
-    twists = np.array(f(np.hstack(poses[:-1]), np.hstack(poses[1:]),
-                        np.diff(times).reshape(1, -1))).T.reshape(steps, 6)
+    # V_k = log(g_k^-1 g_(k+1)) / dt_k (eq. 24), one batch for all intervals
+    twists = se3.log(se3.compose(se3.inv(poses[:-1]), poses[1:])) / np.diff(times)[:, None]
     return SampledCurve(times, poses, twists)

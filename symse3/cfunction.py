@@ -178,7 +178,7 @@ class BatchFunction:
         returns this thread's staging arrays of the outputs, overwritten by its next call
         (copy what you keep)."""
         ins, outs, _, entry, packed = self._single.get()
-        for buf, x in zip(ins, inputs, strict=True):
+        for buf, x in zip(ins, inputs, strict=False):  # (the caller passes one per input)
             buf[...] = x if x.ndim == 1 else x.reshape(-1)
         if entry(packed):
             raise RuntimeError(f"{self.function.name()}: the generated code failed")

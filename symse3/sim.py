@@ -469,9 +469,8 @@ def reference_table(robot, curve, times, mode: str = "exact", joint=None) -> np.
         poses, V, A = _curve_values(curve, times)
     else:
         poses, _, _ = _curve_values(curve, times)
-        dt = np.diff(times)
-        rel = [se3.inv(poses[k]) @ poses[k + 1] for k in range(len(times) - 1)]
-        V = np.array([se3.log(se3.project(g)) for g in rel]) / dt[:, None]
+        # V_k = log(g_k^-1 g_(k+1)) / dt (eq. 24), one batch for all steps
+        V = se3.log(se3.compose(se3.inv(poses[:-1]), poses[1:])) / np.diff(times)[:, None]
         V = np.vstack([V, V[-1:]])
     if isinstance(curve, SampledCurve) or mode == "sampled":
         A = np.zeros_like(V)
