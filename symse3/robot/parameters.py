@@ -19,9 +19,10 @@ Sources (``shared/reference/mobile-manipulator-parameters.md``):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
-__all__ = ["DHLink", "PUMA560", "PUMA560_ARMATURE", "PUMA560_CONFIGURATIONS", "BASE_MASS",
+__all__ = ["DHLink", "PUMA560", "PUMA560_CORKE", "LINK1_CORRECTION", "LINK3_CORRECTION",
+           "PUMA560_ARMATURE", "PUMA560_CONFIGURATIONS", "BASE_MASS",
            "BASE_RADIUS", "BASE_HEIGHT", "BASE_DECK_HEIGHT", "BASE_ARMATURE", "BASE_XY_LIMIT",
            "BASE_YAW_LIMIT", "BASE_VELOCITY_LIMIT", "BASE_EFFORT_LIMIT", "ARM_VELOCITY_LIMIT",
            "ARM_EFFORT_LIMIT", "ARMATURE", "JOINT_NAMES", "TIP_FRAME"]
@@ -54,10 +55,11 @@ class DHLink:
 
 _PI2 = math.pi / 2
 
-#: Corke's standard-DH Puma 560 (Robotics Toolbox for Python 1.5.0). Link 1's pedestal height
-#: d1 = 0.6718 m (mounting surface to shoulder axis) is in the DH table, as Corke has it; link 1's
-#: mass is 0 because Armstrong et al. give none (only Iyy = 0.35 about the joint-1 axis).
-PUMA560 = (
+#: Corke's standard-DH Puma 560 (Robotics Toolbox for Python 1.5.0), as published. Link 1's
+#: pedestal height d1 = 0.6718 m (mounting surface to shoulder axis) is in the DH table, as Corke
+#: has it; link 1's mass is 0 because Armstrong et al. give none (only Iyy = 0.35 about the
+#: joint-1 axis). Two of these inertias are no rigid body's: see PUMA560 below.
+PUMA560_CORKE = (
     DHLink(0.6718, 0.0, +_PI2, 0.0, (0.0, 0.0, 0.0), (0.0, 0.35, 0.0),
            200e-6, -62.6111, (-160.0, 160.0)),
     DHLink(0.0, 0.4318, 0.0, 17.4, (-0.3638, 0.006, 0.2275), (0.13, 0.524, 0.539),
@@ -71,6 +73,23 @@ PUMA560 = (
     DHLink(0.0, 0.0, 0.0, 0.09, (0.0, 0.0, 0.032), (0.15e-3, 0.15e-3, 0.04e-3),
            33e-6, 76.686, (-266.0, 266.0)),
 )
+
+# --- Physical corrections of Corke's table (docs/robot.md#physical-corrections) ------------------
+#: Link 1: mass 0 with principal moments (0, 0.35, 0) is no rigid body (a body with inertia has
+#: mass; MuJoCo refuses it). Corrected to a 1 g point on the joint-1 axis with moments
+#: (0.175, 0.35, 0.175), the smallest that make a rigid body with Iyy = 0.35 (a thin disc). Link 1
+#: only ever turns about that axis (base yaw and joint 1 are coaxial) and its COM is on it, so
+#: the moments about the other axes never enter the dynamics; the 1 g adds 1e-3 kg to the base's
+#: translational inertia (173 kg), nothing else.
+LINK1_CORRECTION = dict(mass=1e-3, inertia=(0.175, 0.35, 0.175))
+#: Link 3: the moments (0.066, 0.086, 0.0125) violate the triangle inequality
+#: (0.066 + 0.0125 < 0.086). Corrected to the closest (Euclidean) moments that satisfy it, each
+#: moved by 0.0025 kg m^2: (0.0685, 0.0835, 0.015), on the boundary Ixx + Izz = Iyy.
+LINK3_CORRECTION = dict(inertia=(0.0685, 0.0835, 0.015))
+
+#: The arm of the shipped model: Corke's table with the two corrections above.
+PUMA560 = (replace(PUMA560_CORKE[0], **LINK1_CORRECTION), PUMA560_CORKE[1],
+           replace(PUMA560_CORKE[2], **LINK3_CORRECTION), *PUMA560_CORKE[3:])
 
 #: Reflected motor inertia Jm G^2 of the six arm joints: (0.784, 2.325, 0.577, 0.191, 0.171,
 #: 0.194) kg m^2 rounded. Without it the wrist accelerations reach about 1e5 rad/s^2.

@@ -51,8 +51,8 @@
   <link name="puma_link1">
     <inertial>
       <origin xyz="0 0 0.6718" rpy="1.5707963267948966 0 0"/>
-      <mass value="0"/>
-      <inertia ixx="0" ixy="0" ixz="0" iyy="0.35" iyz="0" izz="0"/>
+      <mass value="0.001"/>
+      <inertia ixx="0.175" ixy="0" ixz="0" iyy="0.35" iyz="0" izz="0.175"/>
     </inertial>
   </link>
   <joint name="puma_dh1_joint" type="fixed">
@@ -92,7 +92,7 @@
     <inertial>
       <origin xyz="0 0.07 0.16415" rpy="-1.5707963267948966 0 0"/>
       <mass value="4.8"/>
-      <inertia ixx="0.066" ixy="0" ixz="0" iyy="0.086" iyz="0" izz="0.0125"/>
+      <inertia ixx="0.0685" ixy="0" ixz="0" iyy="0.0835" iyz="0" izz="0.015"/>
     </inertial>
   </link>
   <joint name="puma_dh3_joint" type="fixed">
