@@ -27,12 +27,13 @@ cached ``casadi.Function``, available as ``fn.function()``). Numeric gains are c
 from __future__ import annotations
 
 import functools
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
-from symse3 import se3, so3
-from symse3._dual import SYMBOLIC, check_numeric, dual, is_symbolic, to_numpy
+from symse3 import ik, limits, se3, so3
+from symse3._dual import SYMBOLIC, check_numeric, check_real, dual, is_symbolic, to_numpy
 
 __all__ = ["check_gains", "group_error", "transported_reference", "velocity_error",
            "error_function", "phi_gradient", "workspace_feedforward", "workspace_feedback",
@@ -40,7 +41,8 @@ __all__ = ["check_gains", "group_error", "transported_reference", "velocity_erro
            "weighted_pseudoinverse", "null_space_projector", "pullback_pseudoinverse",
            "pullback_dynamic", "null_space_term", "joint_weights", "workspace_torque_expressions",
            "workspace_controller", "workspace_torque", "joint_torque_expression",
-           "joint_controller", "joint_torque", "WORKSPACE_INPUTS", "JOINT_INPUTS"]
+           "joint_controller", "joint_torque", "Limits", "WORKSPACE_INPUTS", "WORKSPACE_OUTPUTS",
+           "JOINT_INPUTS"]
 
 #: Relative tolerance on the symmetry of numeric gain matrices.
 SYMMETRY_TOL = 1e-12
@@ -342,15 +344,25 @@ def _pinv(J, W):
     return _spd_solve(J @ Y, Y.T).T
 
 
-def _pullback_pinv(J, f, M, h, null, W):
-    ddq = _pinv(J, W) @ f
+def _damped_pinv(J, W, damping, mu0, length):
+    """(J^#, mu, lambda^2): ``W^-1 J^T (J W^-1 J^T + lambda^2 C)^-1`` with the IK's damping rule
+    (:func:`symse3.ik.singularity_damping`); exactly :func:`_pinv` where ``mu >= mu0``."""
+    Y = _weighted_inverse_times(W, J.T)
+    A = J @ Y
+    mu, lam2, C = ik.singularity_damping(A, length, damping, mu0)
+    return _spd_solve(A + lam2 * C, Y.T).T, mu, lam2
+
+
+def _pullback_pinv(J, f, M, h, null, W, Jp=None):
+    Jp = _pinv(J, W) if Jp is None else Jp
+    ddq = Jp @ f
     if null is not None:
-        ddq = ddq + null - _pinv(J, W) @ (J @ null)
+        ddq = ddq + null - Jp @ (J @ null)
     return ddq if M is None else M @ ddq + h
 
 
-def _pullback_dynamic(J, Jdot_dq, X, f, M, h, null, W):
-    Jp = _pinv(J, W)
+def _pullback_dynamic(J, Jdot_dq, X, f, M, h, null, W, Jp=None):
+    Jp = _pinv(J, W) if Jp is None else Jp
     ddq = Jp @ (se3.coad(X) @ X + f - Jdot_dq)
     if null is not None:
         ddq = ddq + null - Jp @ (J @ null)
@@ -557,9 +569,61 @@ def joint_weights(M, w, weighting: str):
     raise ValueError(f"weighting: expected one of {WEIGHTINGS}, got {weighting!r}")
 
 
+@dataclass(frozen=True)
+class Limits:
+    """The limit handling of the controllers (docs/control.md#limits), all run-time values.
+
+    ``saturate``: clip the commanded torque to the effort limits ``tau_max`` (default
+    :func:`symse3.limits.effort_limits` of the robot; the unclipped torque stays available).
+    ``limit_gain`` (1/s^2) and ``limit_margin`` (rad or m per joint, default
+    :func:`symse3.limits.default_margins`): the joint-limit term of eq. (21) in the null space of
+    the task (0 turns it off). ``damping``, ``mu0``, ``length``: the singularity-robust
+    pseudoinverse (:func:`symse3.ik.singularity_damping`; ``damping = 0``: the undamped
+    inverse). Defaults: all on; the damping acts only where the normalised manipulability falls
+    below ``mu0`` = 0.005, below its smallest value on every reference of the study.
+    """
+
+    saturate: bool = True
+    tau_max: object = None
+    limit_gain: object = limits.LIMIT_GAIN
+    limit_margin: object = None
+    damping: float = 0.1
+    mu0: float = 0.005
+    length: float = 0.5
+
+    @classmethod
+    def off(cls) -> Limits:
+        """No saturation, no joint-limit term, no damping: the ideal controllers of the paper."""
+        return cls(saturate=False, limit_gain=0.0, damping=0.0)
+
+    def vectors(self, robot) -> dict[str, np.ndarray]:
+        """Checked run-time inputs of the controller Functions: ``tau_max``, ``k_limit``,
+        ``limit_margin`` (n each), ``sr_damping``, ``sr_mu0``, ``sr_length``; ValueError if bad."""
+        n = robot.nq
+        tau_max = limits.effort_limits(robot) if self.tau_max is None else \
+            np.asarray(self.tau_max, dtype=float) * np.ones(n)
+        if tau_max.shape != (n,) or np.any(np.isnan(tau_max)) or np.any(tau_max <= 0):
+            raise ValueError(f"tau_max: expected {n} positive limits (inf: none), got "
+                             f"{np.asarray(self.tau_max).tolist()}")
+        if not self.saturate:
+            tau_max = np.full(n, np.inf)
+        k = _vector(self.limit_gain, n, "limit_gain")
+        margin = _vector(self.limit_margin, n, "limit_margin", default=limits.default_margins(robot))
+        damping, mu0, length = (check_real(getattr(self, a), a) for a in ("damping", "mu0",
+                                                                           "length"))
+        if np.any(k < 0) or np.any(margin < 0) or damping < 0 or not 0 < mu0 <= 1 or length <= 0:
+            raise ValueError(f"limits: expected limit_gain, limit_margin, damping >= 0, mu0 in "
+                             f"(0, 1] and length > 0, got {self}")
+        return {"tau_max": tau_max, "k_limit": k, "limit_margin": margin,
+                "sr_damping": np.array([damping]), "sr_mu0": np.array([mu0]),
+                "sr_length": np.array([length])}
+
+
 def workspace_torque_expressions(robot, q, dq, g, X, gr, Xr, dXr, K1, K2, KD, w, k_null,
                                  d_null, q_nominal, pullback: str = "dynamic",
-                                 weighting: str = "inertia_diagonal") -> dict:
+                                 weighting: str = "inertia_diagonal", tau_max=None,
+                                 k_limit=None, limit_margin=None, sr_damping=None, sr_mu0=0.005,
+                                 sr_length=0.5) -> dict:
     """The workspace controller of Prop. 3 pulled back to the joints (eqs. 18-21), as SX.
 
     ``q, dq``: the joints as the robot measures them (encoders, odometry), used for the model
@@ -567,9 +631,14 @@ def workspace_torque_expressions(robot, q, dq, g, X, gr, Xr, dXr, K1, K2, KD, w,
     workspace (equal to fk(q), J(q) dq without measurement errors). f = f_FF + f_PD (eqs. 18,
     19) is pulled back by :func:`pullback_pseudoinverse` (``"pinv"``) or
     :func:`pullback_dynamic` (``"dynamic"``) with the null-space term
-    ``ddq_0 = -k_null (q - q_nominal) - d_null N dq`` (:func:`null_space_term` with
-    ``dq_ref = J^# J dq``: the damped velocity is the self-motion) and W from
-    :func:`joint_weights`. Returns {"tau", "f_ff", "f_pd", "phi"}.
+    ``ddq_0 = -k_null (q - q_nominal) - d_null N dq + joint-limit term`` (:func:`null_space_term`
+    with ``dq_ref = J^# J dq``: the damped velocity is the self-motion;
+    :func:`symse3.limits.joint_limit_term` with ``k_limit``, ``limit_margin``, if given) and W
+    from :func:`joint_weights`. ``sr_damping`` (with ``sr_mu0``, ``sr_length``): the damped
+    pseudoinverse of :func:`symse3.ik.singularity_damping` (None: undamped). ``tau_max``: the
+    torque is clipped to it (:func:`symse3.limits.saturate`; None: not clipped). Returns
+    {"tau", "tau_unclipped", "f_ff", "f_pd", "phi", "mu"} (mu: the normalised manipulability of
+    the damping rule, or None without damping).
     """
     if pullback not in PULLBACKS:
         raise ValueError(f"pullback: expected one of {PULLBACKS}, got {pullback!r}")
@@ -577,23 +646,35 @@ def workspace_torque_expressions(robot, q, dq, g, X, gr, Xr, dXr, K1, K2, KD, w,
     M = robot.mass_matrix(q)
     h = robot.bias(q, dq)
     W = joint_weights(M, w, weighting)
-    Jp = _pinv(J, W)
+    mu = None
+    if sr_damping is None:
+        Jp = _pinv(J, W)
+    else:
+        Jp, mu, _ = _damped_pinv(J, W, sr_damping, sr_mu0, sr_length)
     self_motion = dq - Jp @ (J @ dq)
     null = -k_null * (q - q_nominal) - d_null * self_motion
+    if k_limit is not None:
+        null = null + limits.joint_limit_term(q, robot.lower, robot.upper, k_limit, limit_margin)
     f_ff = _feedforward(g, X, gr, Xr, dXr)
     f_pd = _feedback(g, X, gr, Xr, K1, K2, KD)
     f = f_ff + f_pd
     if pullback == "pinv":
-        tau = _pullback_pinv(J, f, M, h, null, W)
+        tau = _pullback_pinv(J, f, M, h, null, W, Jp)
     else:
-        tau = _pullback_dynamic(J, robot.jacobian_dot_times_qdot(q, dq), X, f, M, h, null, W)
-    return {"tau": tau, "f_ff": f_ff, "f_pd": f_pd,
-            "phi": _error_function.builder(g, gr, K1, K2)}
+        tau = _pullback_dynamic(J, robot.jacobian_dot_times_qdot(q, dq), X, f, M, h, null, W,
+                                Jp)
+    return {"tau": tau if tau_max is None else limits.saturate(tau, tau_max),
+            "tau_unclipped": tau, "f_ff": f_ff, "f_pd": f_pd,
+            "phi": _error_function.builder(g, gr, K1, K2), "mu": mu}
 
 
-#: Inputs of :func:`workspace_controller`, in order.
+#: Inputs of :func:`workspace_controller`, in order: the state, the reference, the gains of
+#: Prop. 3 and eq. (21), then the limit handling (:class:`Limits`).
 WORKSPACE_INPUTS = ("q", "dq", "g_r", "X_r", "dX_r", "K1", "K2", "KD", "w", "k_null", "d_null",
-                    "q_nominal")
+                    "q_nominal", "tau_max", "k_limit", "limit_margin", "sr_damping", "sr_mu0",
+                    "sr_length")
+#: Outputs of :func:`workspace_controller`, in order.
+WORKSPACE_OUTPUTS = ("tau", "f_ff", "f_pd", "phi", "tau_unclipped", "mu")
 
 
 @functools.cache
@@ -601,25 +682,30 @@ def workspace_controller(robot, pullback: str = "dynamic",
                          weighting: str = "inertia_diagonal") -> ca.Function:
     """The complete workspace controller step as ONE casadi.Function (Prop. 3, eqs. 18-21):
 
-    ``(q, dq, g_r, X_r, dX_r, K1, K2, KD, w, k_null, d_null, q_nominal) -> (tau, f_ff, f_pd,
-    phi)``. g = fk(q) and X = J(q) dq; g_r (4x4), X_r, dX_r the reference pose, body twist and
-    its derivative; K1, K2 (3x3), KD (6x6) the gains of eqs. (17), (19) (not checked here: use
+    ``(q, dq, g_r, X_r, dX_r, K1, K2, KD, w, k_null, d_null, q_nominal, tau_max, k_limit,
+    limit_margin, sr_damping, sr_mu0, sr_length) -> (tau, f_ff, f_pd, phi, tau_unclipped, mu)``.
+    g = fk(q) and X = J(q) dq; g_r (4x4), X_r, dX_r the reference pose, body twist and its
+    derivative; K1, K2 (3x3), KD (6x6) the gains of eqs. (17), (19) (not checked here: use
     :func:`check_gains`); w (n) the weight factors (:func:`joint_weights`), k_null, d_null (n)
-    the null-space stiffness (1/s^2) and damping (1/s), q_nominal (n) the posture. Generates to
-    C with symse3.codegen (``symse3 codegen``). Named ``<robot>_ws_<pullback>_<weighting>``.
+    the null-space stiffness (1/s^2) and damping (1/s), q_nominal (n) the posture; then the limit
+    handling of :class:`Limits` (``Limits().vectors(robot)``): tau (n) is clipped to tau_max
+    (inf: not clipped), the joint-limit term of eq. (21) acts in the null space, the
+    pseudoinverse is damped near singularities (sr_damping = 0: undamped). Generates to C with
+    symse3.codegen (``symse3 codegen``). Named ``<robot>_ws_<pullback>_<weighting>``.
     """
     n = robot.nq
-    q, dq = ca.SX.sym("q", n), ca.SX.sym("dq", n)
-    gr, Xr, dXr = ca.SX.sym("g_r", 4, 4), ca.SX.sym("X_r", 6), ca.SX.sym("dX_r", 6)
-    K1, K2, KD = ca.SX.sym("K1", 3, 3), ca.SX.sym("K2", 3, 3), ca.SX.sym("KD", 6, 6)
-    w, kn, dn, qn = (ca.SX.sym(s, n) for s in ("w", "k_null", "d_null", "q_nominal"))
-    out = workspace_torque_expressions(robot, q, dq, robot.fk(q), robot.jacobian(q) @ dq, gr, Xr,
-                                       dXr, K1, K2, KD, w, kn, dn, qn, pullback, weighting)
-    names = ("tau", "f_ff", "f_pd", "phi")
+    sizes = {"g_r": (4, 4), "X_r": (6, 1), "dX_r": (6, 1), "K1": (3, 3), "K2": (3, 3),
+             "KD": (6, 6), "sr_damping": (1, 1), "sr_mu0": (1, 1), "sr_length": (1, 1)}
+    syms = {name: ca.SX.sym(name, *sizes.get(name, (n, 1))) for name in WORKSPACE_INPUTS}
+    q, dq = syms["q"], syms["dq"]
+    out = workspace_torque_expressions(
+        robot, q, dq, robot.fk(q), robot.jacobian(q) @ dq,
+        *[syms[k] for k in WORKSPACE_INPUTS[2:12]], pullback, weighting,
+        **{k: syms[k] for k in WORKSPACE_INPUTS[12:]})
     return ca.Function(f"{robot.name}_ws_{pullback}_{weighting}",
-                       [q, dq, gr, Xr, dXr, K1, K2, KD, w, kn, dn, qn],
-                       ca.cse([ca.SX(out[k]) for k in names]), list(WORKSPACE_INPUTS),
-                       list(names))
+                       [syms[k] for k in WORKSPACE_INPUTS],
+                       ca.cse([ca.SX(out[k]) for k in WORKSPACE_OUTPUTS]), list(WORKSPACE_INPUTS),
+                       list(WORKSPACE_OUTPUTS))
 
 
 def joint_torque_expression(robot, q, dq, q_r, dq_r, ddq_r, Kp, Kd):
@@ -636,18 +722,20 @@ def joint_torque_expression(robot, q, dq, q_r, dq_r, ddq_r, Kp, Kd):
 
 
 #: Inputs of :func:`joint_controller`, in order.
-JOINT_INPUTS = ("q", "dq", "q_r", "dq_r", "ddq_r", "Kp", "Kd")
+JOINT_INPUTS = ("q", "dq", "q_r", "dq_r", "ddq_r", "Kp", "Kd", "tau_max")
 
 
 @functools.cache
 def joint_controller(robot) -> ca.Function:
     """The joint-space controller (Section 5, eq. 22 plus PD) as one casadi.Function:
-    ``(q, dq, q_r, dq_r, ddq_r, Kp, Kd) -> tau`` (:func:`joint_torque_expression`); the
-    reference (q_r, dq_r, ddq_r) comes from the differential IK (symse3.ik, eq. 26)."""
+    ``(q, dq, q_r, dq_r, ddq_r, Kp, Kd, tau_max) -> (tau, tau_unclipped)``
+    (:func:`joint_torque_expression`, clipped to tau_max: inf for no clipping); the reference
+    (q_r, dq_r, ddq_r) comes from the differential IK (symse3.ik, eq. 26)."""
     syms = [ca.SX.sym(s, robot.nq) for s in JOINT_INPUTS]
+    tau = ca.SX(joint_torque_expression(robot, *syms[:-1]))
     return ca.Function(f"{robot.name}_joint_ctrl", syms,
-                       [ca.cse(ca.SX(joint_torque_expression(robot, *syms)))],
-                       list(JOINT_INPUTS), ["tau"])
+                       ca.cse([limits.saturate(tau, syms[-1]), tau]),
+                       list(JOINT_INPUTS), ["tau", "tau_unclipped"])
 
 
 def _vector(x, n, name, positive=False, default=None):
@@ -663,11 +751,14 @@ def _vector(x, n, name, positive=False, default=None):
 
 def workspace_torque(robot, q, dq, gr, Xr, dXr, K1, K2, KD, w=None, k_null=0.0, d_null=0.0,
                      q_nominal=None, pullback: str = "dynamic",
-                     weighting: str = "inertia_diagonal") -> np.ndarray:
+                     weighting: str = "inertia_diagonal", limits: Limits | None = None,
+                     unclipped: bool = False) -> np.ndarray:
     """Numeric front door of :func:`workspace_controller`: the joint torque (n,) of the
     workspace controller (Prop. 3 pulled back by eqs. 20-21), gains checked
     (:func:`check_gains`). ``w`` defaults to ones, ``q_nominal`` to q; k_null, d_null scalars
-    or n-vectors.
+    or n-vectors; ``limits``: the limit handling (:class:`Limits`, default on;
+    ``Limits.off()``: the ideal controller); ``unclipped=True`` returns the torque before
+    saturation.
 
     >>> from symse3.robot import mobile_manipulator
     >>> robot = mobile_manipulator(); q = np.array([0, 0, 0, 0, 0.6, -3, 0.3, 1, 0.2])
@@ -682,19 +773,22 @@ def workspace_torque(robot, q, dq, gr, Xr, dXr, K1, K2, KD, w=None, k_null=0.0, 
     if pullback not in PULLBACKS or weighting not in WEIGHTINGS:
         raise ValueError(f"pullback, weighting: expected one of {PULLBACKS}, {WEIGHTINGS}, got "
                          f"{pullback!r}, {weighting!r}")
+    lim = (Limits() if limits is None else limits).vectors(robot)
     args = [q, dq, check_numeric(gr, "pose", "gr"), check_numeric(Xr, "vec6", "Xr"),
             check_numeric(dXr, "vec6", "dXr"), np.asarray(K1, float), np.asarray(K2, float),
             np.asarray(KD, float), _vector(w, n, "w", True, 1.0),
             _vector(k_null, n, "k_null"), _vector(d_null, n, "d_null"),
             _vector(q_nominal, n, "q_nominal", default=q) if q_nominal is not None else q]
-    tau = to_numpy(workspace_controller(robot, pullback, weighting)(*args)[0])
+    out = workspace_controller(robot, pullback, weighting)(*args, *lim.values())
+    tau = to_numpy(out[4 if unclipped else 0])
     if not np.all(np.isfinite(tau)):
         raise ValueError("workspace_torque: the result is not finite (J singular?)")
     return tau
 
 
-def joint_torque(robot, q, dq, q_r, dq_r, ddq_r, Kp, Kd) -> np.ndarray:
-    """Numeric front door of :func:`joint_controller` (eq. 22 plus PD): the torque (n,).
+def joint_torque(robot, q, dq, q_r, dq_r, ddq_r, Kp, Kd, tau_max=None) -> np.ndarray:
+    """Numeric front door of :func:`joint_controller` (eq. 22 plus PD): the torque (n,), clipped
+    to ``tau_max`` (default: the robot's effort limits; ``np.inf``: not clipped).
     Kp, Kd: scalars or n-vectors of non-negative gains."""
     n = robot.nq
     vals = [robot._check_numeric(x, name) for x, name in
@@ -702,4 +796,5 @@ def joint_torque(robot, q, dq, q_r, dq_r, ddq_r, Kp, Kd) -> np.ndarray:
     gains = [_vector(K, n, name) for K, name in ((Kp, "Kp"), (Kd, "Kd"))]
     if any(np.any(k < 0) for k in gains):
         raise ValueError("Kp, Kd: expected non-negative gains")
-    return to_numpy(joint_controller(robot)(*vals, *gains))
+    tmax = Limits(tau_max=tau_max).vectors(robot)["tau_max"]
+    return to_numpy(joint_controller(robot)(*vals, *gains, tmax)[0])

@@ -62,8 +62,8 @@ from symse3._dual import check_real
 from symse3.casteljau import Curve, SampledCurve, sample_and_hold
 
 __all__ = ["OBJECTIVES", "INTEGRATORS", "WEIGHTINGS", "Settings", "IKResult", "objective",
-           "weighted_pseudoinverse", "joint_rate", "step_function", "pass_function",
-           "compiled_pass", "measures_function", "track"]
+           "weighted_pseudoinverse", "singularity_damping", "joint_rate", "step_function",
+           "pass_function", "compiled_pass", "measures_function", "track"]
 
 OBJECTIVES = ("condition", "manipulability", "joint_limits")
 INTEGRATORS = ("rk4", "euler")
@@ -294,16 +294,29 @@ def weighted_pseudoinverse(J, w, length, damping, mu0):
     Returns ``(J^#, mu, lambda^2)``.
     """
     Winv = ca.diag(1 / w)
-    S = ca.diag(ca.vertcat(ca.SX.ones(3), ca.SX.ones(3) / length))
     A0 = J @ Winv @ J.T
+    mu, lam2, C = singularity_damping(A0, length, damping, mu0)
+    Ainv, _ = _spd_inverse_det(A0 + lam2 * C)
+    return Winv @ J.T @ Ainv, mu, lam2
+
+
+def singularity_damping(A0, length, damping, mu0):
+    """The damping rule of eq. (26)'s pseudoinverse (Nakamura-Hanafusa), SX expressions.
+
+    ``A0 = J W^-1 J^T`` (6 x 6); returns ``(mu, lambda^2, C)``: the normalised manipulability
+    ``mu = sqrt(det A) / (tr A / 6)^3`` of ``A = S A0 S``, ``S = diag(I, I/l)``, the damping
+    ``lambda^2 = damping^2 (1 - (mu/mu0)^2) tr(A)/6`` for ``mu < mu0`` (else exactly 0), and
+    ``C = diag(I, l^2 I)``, so that the damped inverse is ``W^-1 J^T (A0 + lambda^2 C)^-1``.
+    Shared by the IK and the workspace controllers (symse3.control).
+    """
+    S = ca.diag(ca.vertcat(ca.SX.ones(3), ca.SX.ones(3) / length))
     An = _regularised(S @ A0 @ S)
     _, det = _spd_inverse_det(An)
     mean = ca.trace(An) / 6
     mu = ca.sqrt(det) / mean ** 3
     lam2 = damping ** 2 * ca.fmax(0, 1 - (mu / mu0) ** 2) * mean
     C = ca.diag(ca.vertcat(ca.SX.ones(3), length ** 2 * ca.SX.ones(3)))
-    Ainv, _ = _spd_inverse_det(A0 + lam2 * C)
-    return Winv @ J.T @ Ainv, mu, lam2
+    return mu, lam2, C
 
 
 def joint_rate(robot, q, V, params, objective_kind, weighting: str):

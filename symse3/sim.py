@@ -10,7 +10,9 @@ One simulation step is ONE ``casadi.Function`` (:func:`step_function`)::
   reference at the start of the step (the workspace part for the workspace controllers, the
   joint part from the differential IK for the joint controller; the unused part is ignored);
 * ``p``: gains, weights, disturbance parameters and the step dt (:func:`parameter_layout`);
-* ``y`` (2n + 12) = (tau_cmd, tau_applied, f_ff, f_pd) at the start of the step.
+* ``y`` (3n + 12) = (tau_cmd, tau_applied, f_ff, f_pd, tau_unclipped) at the start of the step:
+  the commanded torque (clipped by the controller's saturation), the torque the actuators
+  deliver (lag, saturation), the wrenches of eqs. (18), (19), and the torque before clipping.
 
 The controller is evaluated once at the start of the step and its torque held over the step
 (zero-order hold, a digital controller at 1/dt); the robot's forward dynamics (ABA) is
@@ -49,18 +51,21 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from symse3 import casteljau, codegen, control, ik, se3, so3
+from symse3 import casteljau, codegen, control, ik, limits, se3, so3
 from symse3._dual import check_real
 from symse3.casteljau import Curve, SampledCurve
 from symse3.codegen import CFunction
 
-__all__ = ["CONTROLLERS", "HOLDS", "REFERENCE_MODES", "PAPER_Q0", "PAPER_INITIAL_ERROR", "Gains",
+__all__ = ["CONTROLLERS", "PLANTS", "PlantLimits", "NO_PLANT_LIMITS", "controller_function",
+           "HOLDS", "REFERENCE_MODES", "PAPER_Q0", "PAPER_INITIAL_ERROR", "Gains",
            "Disturbances", "SimResult", "CFunction", "paper_reference", "parameter_layout",
            "reference_layout", "state_layout", "pack_parameters", "packing_functions",
            "step_function", "observation_function", "run_function", "compiled_run",
            "reference_table", "simulate"]
 
 CONTROLLERS = ("workspace-pinv", "workspace-dynamic", "joint")
+#: The plants :func:`simulate` can close the loop around.
+PLANTS = ("symse3", "mujoco")
 HOLDS = ("zoh", "continuous")
 #: "exact": g_r, X_r, dX_r of the curve at the step times (exact AD); "sampled": the paper's
 #: sample and hold (eqs. 24-25): g_r(t_k), the held twist V_k and dX_r = (V_k - V_{k-1}) / dt.
@@ -168,6 +173,39 @@ class Disturbances:
         return out[0], out[1], out[2]
 
 
+@dataclass(frozen=True)
+class PlantLimits:
+    """The robot's physical limits in the simulated plant (``simulate(..., limits=True)``).
+
+    ``saturation``: the actuators deliver at most their effort limits
+    (:func:`symse3.limits.effort_limits`), whatever is commanded. ``stops``: every joint with
+    finite limits has a hard stop, a stiff one-sided spring-damper
+    (:func:`symse3.limits.stop_torque`) of time constant ``time_constant`` (s) and damping ratio
+    ``damping_ratio`` against the joint's diagonal inertia at the start
+    (:func:`symse3.limits.stop_parameters`). docs/simulator.md#limits says why this model.
+    """
+
+    saturation: bool = True
+    stops: bool = True
+    time_constant: float = limits.STOP_TIME_CONSTANT
+    damping_ratio: float = 1.0
+
+    def vectors(self, robot, q0) -> dict[str, np.ndarray]:
+        """``effort``, ``stop_stiffness``, ``stop_damping`` (n each) of the parameter vector."""
+        n = robot.nq
+        effort = limits.effort_limits(robot) if self.saturation else np.full(n, np.inf)
+        k, d = np.zeros(n), np.zeros(n)
+        if self.stops:
+            k, d = limits.stop_parameters(robot, q0, check_real(self.time_constant,
+                                                                "time_constant"),
+                                          check_real(self.damping_ratio, "damping_ratio"))
+        return {"effort": effort, "stop_stiffness": k, "stop_damping": d}
+
+
+#: No limits in the plant: unbounded actuators, no stops (the paper's ideal world).
+NO_PLANT_LIMITS = PlantLimits(saturation=False, stops=False)
+
+
 # ---------------------------------------------------------------------------------------------
 # layouts of the packed vectors
 # ---------------------------------------------------------------------------------------------
@@ -184,11 +222,17 @@ def _layout(parts) -> dict[str, tuple[slice, tuple[int, int]]]:
 def parameter_layout(n: int) -> dict[str, tuple[slice, tuple[int, int]]]:
     """Layout of the parameter vector p of the step: name -> (slice, shape); matrices are stored
     column-major. K1, K2, KD, w, k_null, d_null, q_nominal (workspace controllers), Kp, Kd
-    (joint controller), lag, drift_rate, drift_scale (per joint), dt."""
+    (joint controller), lag, drift_rate, drift_scale (per joint), dt; then the controllers'
+    limit handling (symse3.control.Limits: tau_max, k_limit, limit_margin, sr_damping, sr_mu0,
+    sr_length) and the plant's limits (:class:`PlantLimits`: the actuators' effort limits, the
+    stiffness and damping of the hard stops; inf, 0, 0 without limits)."""
     return _layout([("K1", (3, 3)), ("K2", (3, 3)), ("KD", (6, 6)), ("w", (n, 1)),
                     ("k_null", (n, 1)), ("d_null", (n, 1)), ("q_nominal", (n, 1)),
                     ("Kp", (n, 1)), ("Kd", (n, 1)), ("lag", (n, 1)), ("drift_rate", (n, 1)),
-                    ("drift_scale", (n, 1)), ("dt", (1, 1))])
+                    ("drift_scale", (n, 1)), ("dt", (1, 1)), ("tau_max", (n, 1)),
+                    ("k_limit", (n, 1)), ("limit_margin", (n, 1)), ("sr_damping", (1, 1)),
+                    ("sr_mu0", (1, 1)), ("sr_length", (1, 1)), ("effort", (n, 1)),
+                    ("stop_stiffness", (n, 1)), ("stop_damping", (n, 1))])
 
 
 def reference_layout(n: int) -> dict[str, tuple[slice, tuple[int, int]]]:
@@ -229,8 +273,11 @@ def _unpack(vec, layout) -> dict:
 
 
 def pack_parameters(robot, gains: Gains, disturbances: Disturbances, dt: float, q0,
-                    q_nominal) -> np.ndarray:
-    """The parameter vector p (:func:`parameter_layout`) from checked settings."""
+                    q_nominal, handling: control.Limits | None = None,
+                    plant_limits: PlantLimits | None = None) -> np.ndarray:
+    """The parameter vector p (:func:`parameter_layout`) from checked settings; ``handling``:
+    the controllers' limit handling (default ``control.Limits()``: on), ``plant_limits`` the
+    plant's (default None: no hard stops, no actuator saturation)."""
     n = robot.nq
     control.check_gains(gains.K1, gains.K2, gains.KD)
     vec = control._vector
@@ -248,6 +295,8 @@ def pack_parameters(robot, gains: Gains, disturbances: Disturbances, dt: float, 
               "w": vec(gains.weights, n, "weights", True, 1.0), "k_null": k_null,
               "d_null": d_null, "q_nominal": vec(q_nominal, n, "q_nominal"), "Kp": Kp,
               "Kd": Kd, "lag": lag, "drift_rate": rate, "drift_scale": scale, "dt": dt}
+    values.update((handling or control.Limits()).vectors(robot))
+    values.update((plant_limits or NO_PLANT_LIMITS).vectors(robot, q0))
     layout = parameter_layout(n)
     p = np.zeros(_size(layout))
     for k, (s, shape) in layout.items():
@@ -267,7 +316,8 @@ def _default_k_null(robot) -> np.ndarray:
 # ---------------------------------------------------------------------------------------------
 
 def _controller(robot, controller: str, weighting: str, x, ref, p):
-    """(tau_cmd, f_ff, f_pd) of the controller at state x (the measured quantities inside)."""
+    """(tau_cmd, f_ff, f_pd, tau_unclipped) of the controller at state x (the measured
+    quantities inside); tau_cmd is clipped to the controller's tau_max."""
     n = robot.nq
     s, r, P = _unpack(x, state_layout(n)), _unpack(ref, reference_layout(n)), \
         _unpack(p, parameter_layout(n))
@@ -276,21 +326,24 @@ def _controller(robot, controller: str, weighting: str, x, ref, p):
     if controller == "joint":
         tau = control.joint_torque_expression(robot, q_m, dq_m, r["q_r"], r["dq_r"], r["ddq_r"],
                                               P["Kp"], P["Kd"])
-        return tau, ca.SX.zeros(6), ca.SX.zeros(6)
+        return limits.saturate(tau, P["tau_max"]), ca.SX.zeros(6), ca.SX.zeros(6), tau
     # the end effector measured in the workspace: the true pose and twist
     g, X = robot.fk(s["q"]), robot.jacobian(s["q"]) @ s["dq"]
     pullback = "pinv" if controller == "workspace-pinv" else "dynamic"
     out = control.workspace_torque_expressions(
         robot, q_m, dq_m, g, X, r["g_r"], r["X_r"], r["dX_r"], P["K1"], P["K2"], P["KD"],
-        P["w"], P["k_null"], P["d_null"], P["q_nominal"], pullback, weighting)
-    return out["tau"], out["f_ff"], out["f_pd"]
+        P["w"], P["k_null"], P["d_null"], P["q_nominal"], pullback, weighting,
+        **{k: P[k] for k in ("tau_max", "k_limit", "limit_margin", "sr_damping", "sr_mu0",
+                             "sr_length")})
+    return out["tau"], out["f_ff"], out["f_pd"], out["tau_unclipped"]
 
 
 def _lagged(x, tau_cmd, p, n):
-    """(applied torque, d tau_act/dt): first-order lag where lag > 0, ideal elsewhere."""
+    """(applied torque, d tau_act/dt): first-order lag where lag > 0, ideal elsewhere; the
+    applied torque saturates at the actuators' effort limits (inf: none)."""
     s, P = _unpack(x, state_layout(n)), _unpack(p, parameter_layout(n))
     has_lag = P["lag"] > 0
-    applied = ca.if_else(has_lag, s["tau_act"], tau_cmd)
+    applied = limits.saturate(ca.if_else(has_lag, s["tau_act"], tau_cmd), P["effort"])
     rate = ca.if_else(has_lag, (tau_cmd - s["tau_act"]) / ca.fmax(P["lag"], 1e-300), 0)
     return applied, rate
 
@@ -299,7 +352,9 @@ def _rhs(robot, x, tau_cmd, p):
     n = robot.nq
     s, P = _unpack(x, state_layout(n)), _unpack(p, parameter_layout(n))
     applied, dact = _lagged(x, tau_cmd, p, n)
-    ddq = robot.function("forward_dynamics")(s["q"], s["dq"], applied)
+    stops = limits.stop_torque(s["q"], s["dq"], robot.lower, robot.upper, P["stop_stiffness"],
+                               P["stop_damping"])
+    ddq = robot.function("forward_dynamics")(s["q"], s["dq"], applied + stops)
     ddrift = P["drift_rate"] + P["drift_scale"] * s["dq"]
     return ca.vertcat(s["dq"], ddq, dact, ddrift)
 
@@ -338,7 +393,7 @@ def step_function(robot, controller: str = "workspace-dynamic",
     ref_names = ("ref",) if hold == "zoh" else ("ref", "ref_mid", "ref_next")
     refs = [ca.SX.sym(name, nr) for name in ref_names]
     dt = p[parameter_layout(n)["dt"][0]]
-    tau0, f_ff, f_pd = _controller(robot, controller, weighting, x, refs[0], p)
+    tau0, f_ff, f_pd, raw0 = _controller(robot, controller, weighting, x, refs[0], p)
     applied0, _ = _lagged(x, tau0, p, n)
 
     def torque(xs, stage):
@@ -355,11 +410,31 @@ def step_function(robot, controller: str = "workspace-dynamic",
     tau4 = torque(x4, 2)
     k4 = _rhs(robot, x4, tau4, p)
     x_next = _finish(x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4), tau4, p, n)
-    y = ca.vertcat(tau0, applied0, f_ff, f_pd)
+    y = ca.vertcat(tau0, applied0, f_ff, f_pd, raw0)
     name = f"{robot.name}_sim_{controller.replace('-', '_')}_{weighting}_{hold}"
     outs = ca.cse([ca.densify(x_next), ca.densify(y)])  # jointly: y shares the controller
     return ca.Function(name, [x, *refs, p], outs,
                        ["x", *ref_names, "p"], ["x_next", "y"])
+
+
+@functools.cache
+def controller_function(robot, controller: str = "workspace-dynamic",
+                        weighting: str = "inertia_diagonal") -> ca.Function:
+    """The controller part of the step alone, ``(x, ref, p) -> y`` (y as in
+    :func:`step_function`: tau_cmd, tau_applied, f_ff, f_pd, tau_unclipped at x), for driving
+    another plant (``simulate(..., plant="mujoco")``) with the same controller, measurement model
+    and parameters. Named ``<robot>_ctrl_<controller>_<weighting>``."""
+    _check_structure(controller, weighting, "zoh")
+    n = robot.nq
+    x = ca.SX.sym("x", _size(state_layout(n)))
+    ref = ca.SX.sym("ref", _size(reference_layout(n)))
+    p = ca.SX.sym("p", _size(parameter_layout(n)))
+    tau, f_ff, f_pd, raw = _controller(robot, controller, weighting, x, ref, p)
+    applied, _ = _lagged(x, tau, p, n)
+    return ca.Function(f"{robot.name}_ctrl_{controller.replace('-', '_')}_{weighting}",
+                       [x, ref, p], [ca.densify(ca.cse(ca.vertcat(tau, applied, f_ff, f_pd,
+                                                                  raw)))],
+                       ["x", "ref", "p"], ["y"])
 
 
 @functools.cache
@@ -389,7 +464,7 @@ def run_function(robot, controller: str, weighting: str, hold: str, steps: int) 
 
     ``(x0, refs, p) -> (x, y, e)`` with refs (28 + 3n, steps + 1) the reference at t_0..t_K
     (continuous hold: (28 + 3n, 2 steps + 1), also at the midpoints), x (4n, steps + 1) the
-    states, y (2n + 12, steps) the step outputs, e (3, steps + 1) the observations
+    states, y (3n + 12, steps) the step outputs, e (3, steps + 1) the observations
     (:func:`observation_function`) of every state."""
     if not (isinstance(steps, int) and steps >= 1):
         raise ValueError(f"steps: expected a positive int, got {steps!r}")
@@ -498,13 +573,18 @@ class SimResult:
 
     ``q, dq`` (K+1, n): the true joints and rates; ``q_measured`` (K+1, n) what the robot's
     sensors report (drift included); ``tau`` (K, n): the commanded torque, held on
-    [t_k, t_k+1); ``tau_applied`` (K, n) the actuators' torque at t_k (lag);
+    [t_k, t_k+1) (clipped by the controller's saturation); ``tau_unclipped`` (K, n) the
+    controller's torque before clipping; ``tau_applied`` (K, n) the actuators' torque at t_k
+    (lag, and saturation when the plant has limits); ``limit_time`` (n): seconds each joint
+    spent beyond one of its limits, ``limit_excursion`` (n) its largest excursion beyond it
+    (rad or m, 0 if none);
     ``f_ff, f_pd`` (K, 6): the workspace wrenches of eqs. (18), (19) (zero for the joint
     controller); ``pose_error_angle`` (rad), ``pose_error_translation`` (m) and ``phi``
     (K+1,): of gamma_r^-1 gamma (eq. 15) and eq. (17); ``ee``, ``reference`` (K+1, 4, 4): true
     end-effector and reference poses; ``drift`` (K+1, n); ``wall_time``: seconds of the one
-    call of the generated run (without building/compiling); ``ik``: the IKResult of the joint
-    controller's reference (or None).
+    call of the generated run (without building/compiling; with MuJoCo: of the whole loop);
+    ``plant`` "symse3" or "mujoco", ``limits`` the plant's :class:`PlantLimits` (or None);
+    ``ik``: the IKResult of the joint controller's reference (or None).
     """
 
     times: np.ndarray
@@ -525,6 +605,11 @@ class SimResult:
     controller: str
     dt: float
     params: np.ndarray
+    tau_unclipped: np.ndarray = None
+    limit_time: np.ndarray = None
+    limit_excursion: np.ndarray = None
+    plant: str = "symse3"
+    limits: object = None
     ik: object = None
 
     @property
@@ -534,13 +619,18 @@ class SimResult:
 
     def summary(self) -> dict[str, float]:
         """Key numbers of the run: final, RMS and max pose error (rad, m; RMS over the sample
-        times), peak |tau| over all joints and steps, and the wall time (s)."""
+        times), peak |tau| over all joints and steps (commanded and before clipping), the largest
+        joint-limit excursion (rad or m) and the longest time beyond a limit (s), and the wall
+        time (s)."""
         a, t = self.pose_error_angle, self.pose_error_translation
         return {"final_angle": float(a[-1]), "final_translation": float(t[-1]),
                 "rms_angle": float(np.sqrt(np.mean(a ** 2))),
                 "rms_translation": float(np.sqrt(np.mean(t ** 2))),
                 "max_angle": float(a.max()), "max_translation": float(t.max()),
-                "peak_torque": float(np.abs(self.tau).max()), "wall_time": self.wall_time}
+                "peak_torque": float(np.abs(self.tau).max()),
+                "peak_unclipped_torque": float(np.abs(self.tau_unclipped).max()),
+                "max_limit_excursion": float(self.limit_excursion.max()),
+                "max_limit_time": float(self.limit_time.max()), "wall_time": self.wall_time}
 
 
 def _joint_reference(robot, curve, q_ref0, times, dt, ik_options):
@@ -567,7 +657,8 @@ def simulate(robot=None, reference=None, controller: str = "workspace-dynamic", 
              duration=None, dt: float = 1e-3, *, gains: Gains | None = None,
              disturbances: Disturbances | None = None, weighting: str = "inertia_diagonal",
              hold: str = "zoh", reference_mode: str = "exact", q_reference0=None,
-             ik_options=None, compiled: bool = True) -> SimResult:
+             ik_options=None, compiled: bool = True, limits=True,
+             limit_handling: control.Limits | None = None, plant: str = "symse3") -> SimResult:
     """Simulate the robot in closed loop with one of the controllers (Sections 4.2, 5, 6.3).
 
     Parameters (all defaulted to the paper setting: ``simulate()`` runs it)
@@ -593,6 +684,15 @@ def simulate(robot=None, reference=None, controller: str = "workspace-dynamic", 
     ik_options : options of symse3.ik.track for the joint controller's reference (its
         ``compiled`` defaults to this call's).
     compiled : run the generated C (default) or CasADi's virtual machine.
+    limits : the plant's physical limits: True (default; :class:`PlantLimits`: hard stops at the
+        joint limits, actuators saturating at the effort limits), False (none: the paper's ideal
+        plant), or a :class:`PlantLimits`.
+    limit_handling : the controllers' (symse3.control.Limits: torque saturation, joint-limit
+        term in the null space, damped pseudoinverse; default all on; ``Limits.off()``: none).
+    plant : "symse3" (the generated RK4 plant) or "mujoco" (the same generated controller at
+        the same rate driving MuJoCo's RK4 on :func:`symse3.robot.to_mjcf`'s model, with
+        MuJoCo's own joint limits and actuator ranges when ``limits`` is on; needs the
+        ``[mujoco]`` extra; symse3.sim_mujoco).
 
     Returns a :class:`SimResult`. Raises ValueError for bad input or a non-finite simulation.
 
@@ -600,10 +700,22 @@ def simulate(robot=None, reference=None, controller: str = "workspace-dynamic", 
     >>> bool(res.pose_error_translation[-1] < 0.5 * res.pose_error_translation[0])
     True
     """
-    from symse3.robot import mobile_manipulator
+    from symse3.robot import Robot, mobile_manipulator
 
-    robot = robot or mobile_manipulator()
+    robot = mobile_manipulator() if robot is None else robot
+    if not isinstance(robot, Robot):
+        raise ValueError(f"robot: expected a symse3.robot.Robot (e.g. mobile_manipulator()), got "
+                         f"{type(robot).__name__} {robot!r:.40}")
     _check_structure(controller, weighting, hold)
+    if plant not in PLANTS:
+        raise ValueError(f"plant: expected one of {PLANTS}, got {plant!r}")
+    if plant == "mujoco" and hold != "zoh":
+        raise ValueError("plant='mujoco': MuJoCo holds its control over each step; use "
+                         "hold='zoh'")
+    plant_limits = _plant_limits(limits)
+    if limit_handling is not None and not isinstance(limit_handling, control.Limits):
+        raise ValueError(f"limit_handling: expected symse3.control.Limits, got "
+                         f"{type(limit_handling).__name__}")
     n = robot.nq
     gains = gains or Gains()
     disturbances = disturbances or Disturbances()
@@ -657,18 +769,25 @@ def simulate(robot=None, reference=None, controller: str = "workspace-dynamic", 
                else control.weighted_pseudoinverse(J0, Winit) @ refs[16:22, 0])
     dq0 = robot._check_numeric(dq0, "dq0")
     q_nominal = q_ref0 if gains.q_nominal is None else gains.q_nominal
-    p = pack_parameters(robot, gains, disturbances, dt, q_ref0, q_nominal)
+    p = pack_parameters(robot, gains, disturbances, dt, q_ref0, q_nominal, limit_handling,
+                        plant_limits)
     x0 = np.concatenate([q0, dq0, np.zeros(n), np.zeros(n)])
-    step = step_function(robot, controller, weighting, hold)
     # the lagging actuators start in equilibrium with the first command
-    y0 = np.array(step(x0, *([refs[:, 0]] * (step.n_in() - 2)), p)[1]).ravel()
+    y0 = np.array(controller_function(robot, controller, weighting)(x0, refs[:, 0], p)).ravel()
     x0[2 * n:3 * n] = y0[:n]
 
-    run = (compiled_run if compiled else run_function)(robot, controller, weighting, hold, steps)
-    t0 = time.perf_counter()
-    X, Y, E = run(x0, refs, p)
-    wall = time.perf_counter() - t0
-    X, Y, E = np.array(X), np.array(Y), np.array(E)
+    if plant == "mujoco":
+        from symse3 import sim_mujoco
+
+        X, Y, E, wall = sim_mujoco.run(robot, controller, weighting, x0, refs, p, steps,
+                                       plant_limits, compiled)
+    else:
+        run = (compiled_run if compiled else run_function)(robot, controller, weighting, hold,
+                                                           steps)
+        t0 = time.perf_counter()
+        X, Y, E = run(x0, refs, p)
+        wall = time.perf_counter() - t0
+        X, Y, E = np.array(X), np.array(Y), np.array(E)
     if not (np.all(np.isfinite(X)) and np.all(np.isfinite(Y)) and np.all(np.isfinite(E))):
         raise ValueError("simulate: the simulation diverged (non-finite state); reduce dt or "
                          "the gains")
@@ -677,9 +796,27 @@ def simulate(robot=None, reference=None, controller: str = "workspace-dynamic", 
     drift = X[lay["drift"][0]].T
     ee = np.array(robot.function("fk").map(steps + 1)(q.T)).reshape(4, steps + 1, 4)
     at_states = refs if hold == "zoh" else refs[:, ::2]
+    limit_time, excursion = _limit_statistics(robot, q, dt)
     return SimResult(
         times=times, q=q, dq=dqs, q_measured=q + drift, tau=Y[:n].T, tau_applied=Y[n:2 * n].T,
-        f_ff=Y[2 * n:2 * n + 6].T, f_pd=Y[2 * n + 6:].T, pose_error_angle=E[0],
+        f_ff=Y[2 * n:2 * n + 6].T, f_pd=Y[2 * n + 6:2 * n + 12].T, pose_error_angle=E[0],
         pose_error_translation=E[1], phi=E[2], ee=ee.transpose(1, 0, 2),
         reference=at_states[:16].T.reshape(-1, 4, 4).transpose(0, 2, 1), drift=drift,
-        wall_time=wall, controller=controller, dt=dt, params=p, ik=ik_result)
+        wall_time=wall, controller=controller, dt=dt, params=p, tau_unclipped=Y[2 * n + 12:].T,
+        limit_time=limit_time, limit_excursion=excursion, plant=plant, limits=plant_limits,
+        ik=ik_result)
+
+
+def _plant_limits(limits_option) -> PlantLimits | None:
+    if limits_option is True:
+        return PlantLimits()
+    if limits_option is False or limits_option is None:
+        return None
+    if isinstance(limits_option, PlantLimits):
+        return limits_option
+    raise ValueError(f"limits: expected True, False or a symse3.sim.PlantLimits, got "
+                     f"{limits_option!r}")
+
+
+def _limit_statistics(robot, q, dt):
+    return limits.excursions(q, robot.lower, robot.upper, dt)

@@ -1,7 +1,8 @@
 """Robot models with symbolic kinematics and dynamics (paper Sections 5 and 6).
 
 ``Robot.from_urdf(path, tip_frame)`` loads any serial-chain URDF through Pinocchio;
-:func:`mobile_manipulator` returns the shipped Puma 560 on a Nomad XR4000 base (docs/robot.md).
+:func:`mobile_manipulator` returns the shipped Puma 560 on a Nomad XR4000 base (docs/robot.md);
+:func:`to_mjcf` writes any of them as a MuJoCo model.
 """
 
 from __future__ import annotations
@@ -10,9 +11,10 @@ import functools
 
 from symse3.robot import parameters
 from symse3.robot.build_urdf import URDF_PATH
+from symse3.robot.mjcf import to_mjcf
 from symse3.robot.model import Robot
 
-__all__ = ["Robot", "mobile_manipulator", "URDF_PATH", "parameters"]
+__all__ = ["Robot", "mobile_manipulator", "URDF_PATH", "parameters", "to_mjcf"]
 
 
 @functools.cache

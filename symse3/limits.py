@@ -1,0 +1,161 @@
+"""The robot's physical limits: actuator saturation, joint-limit avoidance, hard stops.
+
+The paper's controllers live in an ideal world; a real manipulator saturates its actuators, stops
+at its joint limits, and must not be driven through a singularity with unbounded torques (paper
+Section 1 and eq. 22: "problems of excessive magnitude of the joint torques ... can be taken care
+of in standard ways"). This module holds the standard ways, as expressions that the controllers
+(symse3.control) and the simulator (symse3.sim) build into their casadi.Functions:
+
+* :func:`saturate`: the commanded torque clipped to the effort limits, ``|tau_i| <= tau_max_i``;
+* :func:`joint_limit_term`: the descent of a joint-limit potential, the secondary objective of
+  eq. (21) that the workspace controllers project onto the null space of the task;
+* :func:`stop_torque`: the simulator's hard stop, a stiff one-sided spring-damper that never
+  pulls (docs/simulator.md says why this model);
+* :func:`excursions`: per joint, the time spent beyond a limit and the largest excursion.
+
+Every function takes CasADi SX/MX or numpy arrays; limits that are infinite (continuous joints)
+produce no term at all. The singularity-robust (damped) pseudoinverse is
+:func:`symse3.ik.singularity_damping`, shared with the IK.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from symse3._dual import is_symbolic
+
+__all__ = ["effort_limits", "default_margins", "saturate", "joint_limit_term", "stop_torque",
+           "stop_parameters", "excursions", "LIMIT_GAIN", "MARGIN_REVOLUTE", "MARGIN_PRISMATIC",
+           "STOP_TIME_CONSTANT"]
+
+#: Default stiffness of the joint-limit term (1/s^2): the commanded self-motion acceleration per
+#: unit of penetration into the margin.
+LIMIT_GAIN = 100.0
+#: Default width of the zone inside each limit where the joint-limit term acts: 10 deg for a
+#: revolute joint, 5 cm for a prismatic one.
+MARGIN_REVOLUTE = float(np.radians(10.0))
+MARGIN_PRISMATIC = 0.05
+#: Default time constant (s) of the simulator's hard stops (critically damped against the joint's
+#: diagonal inertia): 2 ms, the stiffest that RK4 at 1 kHz (and MuJoCo's soft limits, which need
+#: at least two steps) integrate well.
+STOP_TIME_CONSTANT = 0.002
+
+
+def _ops(*args):
+    if is_symbolic(*args):
+        return ca.fmax, ca.fmin, ca.if_else
+    return np.maximum, np.minimum, np.where
+
+
+def effort_limits(robot) -> np.ndarray:
+    """The robot's actuator limits |tau_i| <= tau_max_i (N or N m); ``inf`` where the model
+    gives none (a non-positive or non-finite URDF effort is read as "not given")."""
+    e = np.asarray(robot.effort_limit, dtype=float)
+    return np.where(np.isfinite(e) & (e > 0), e, np.inf)
+
+
+def default_margins(robot) -> np.ndarray:
+    """Per joint, the width of the joint-limit zone: :data:`MARGIN_REVOLUTE` or
+    :data:`MARGIN_PRISMATIC`, at most a quarter of the joint's range."""
+    m = np.array([MARGIN_PRISMATIC if j.kind == "prismatic" else MARGIN_REVOLUTE
+                  for j in robot.chain.joints])
+    span = np.asarray(robot.upper, float) - np.asarray(robot.lower, float)
+    return np.where(np.isfinite(span), np.minimum(m, span / 4), m)
+
+
+def saturate(tau, tau_max):
+    """``tau`` clipped componentwise to ``[-tau_max, tau_max]`` (``tau_max = inf``: unchanged,
+    bit for bit)."""
+    fmax, fmin, _ = _ops(tau, tau_max)
+    return fmin(fmax(tau, -tau_max), tau_max)
+
+
+def _terms(q, lower, upper):
+    """(index, finite lower?, finite upper?) of the joints with a finite limit."""
+    lo, hi = np.asarray(lower, float), np.asarray(upper, float)
+    return [(i, np.isfinite(lo[i]), np.isfinite(hi[i])) for i in range(len(lo))
+            if np.isfinite(lo[i]) or np.isfinite(hi[i])]
+
+
+def _column(values, n):
+    out = [v for v in values]
+    return ca.vertcat(*out) if any(isinstance(v, (ca.SX, ca.MX)) for v in out) \
+        else np.array([float(v) for v in out]).reshape(n)
+
+
+def joint_limit_term(q, lower, upper, gain, margin):
+    """The joint-limit objective of eq. (21): ``-d psi_L``, with
+
+    ``psi_L = 1/2 sum_i k_i (max(0, q_i - (upper_i - m_i))^2 + max(0, lower_i + m_i - q_i)^2)``,
+
+    zero while every joint is more than its margin ``m_i`` inside its limits, and a one-sided
+    spring (stiffness ``k_i = gain_i``, 1/s^2) inside the margin. The workspace controllers add
+    it to the null-space acceleration ``ddq_0`` (control.workspace_torque_expressions), so it
+    acts only through self-motions and leaves the end-effector task unchanged whenever the
+    task's Jacobian has full row rank. ``lower``, ``upper``: numbers (infinite: no term);
+    ``q``, ``gain``, ``margin``: n-vectors (SX or numbers).
+
+    >>> joint_limit_term(np.array([0.95, 0.0, -0.97]), -np.ones(3), np.ones(3), 10.0, 0.1)
+    array([-0.5,  0. ,  0.7])
+    """
+    fmax, _, _ = _ops(q, gain, margin)
+    n = len(np.asarray(lower))
+    k = gain if is_symbolic(gain) or np.ndim(gain) else np.full(n, float(gain))
+    m = margin if is_symbolic(margin) or np.ndim(margin) else np.full(n, float(margin))
+    out = [0.0] * n
+    for i, has_lo, has_hi in _terms(q, lower, upper):
+        if has_hi:
+            out[i] = out[i] - k[i] * fmax(0, q[i] - (upper[i] - m[i]))
+        if has_lo:
+            out[i] = out[i] + k[i] * fmax(0, lower[i] + m[i] - q[i])
+    return _column(out, n)
+
+
+def stop_torque(q, dq, lower, upper, stiffness, damping):
+    """The generalised force of the hard stops: for a joint beyond its upper limit
+    (penetration ``e = q - upper > 0``) ``-max(0, k e + d dq)``, beyond its lower limit
+    ``+max(0, k e' - d dq)`` (``e' = lower - q``), zero inside: a stiff Kelvin-Voigt contact
+    whose force is clipped at zero, so that it pushes the joint out and never pulls it back in
+    (no sticking while it separates). ``stiffness``, ``damping``: n-vectors (0: no stop).
+
+    >>> stop_torque(np.array([1.01, 0.0]), np.array([0.5, 0.0]), -np.ones(2), np.ones(2),
+    ...             [1e3, 1e3], [10.0, 10.0])
+    array([-15.,   0.])
+    """
+    fmax, _, where = _ops(q, dq, stiffness, damping)
+    n = len(np.asarray(lower))
+    out = [0.0] * n
+    for i, has_lo, has_hi in _terms(q, lower, upper):
+        if has_hi:
+            e = q[i] - upper[i]
+            out[i] = out[i] - where(e > 0, fmax(0, stiffness[i] * e + damping[i] * dq[i]), 0)
+        if has_lo:
+            e = lower[i] - q[i]
+            out[i] = out[i] + where(e > 0, fmax(0, stiffness[i] * e - damping[i] * dq[i]), 0)
+    return _column(out, n)
+
+
+def stop_parameters(robot, q, time_constant: float = STOP_TIME_CONSTANT,
+                    damping_ratio: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """(stiffness, damping) of the hard stops: each joint's stop is a spring-damper of natural
+    frequency ``w = 1 / time_constant`` and damping ratio ``damping_ratio`` against the joint's
+    diagonal inertia ``M_ii(q)`` (armature included): ``k = M_ii w^2``, ``d = 2 zeta M_ii w``.
+    At the effort limit the stop gives way by ``tau_max / k`` (0.04 deg for the Puma's wrist)."""
+    if not (np.isfinite(time_constant) and time_constant > 0):
+        raise ValueError(f"stop time constant: expected a positive number of seconds, got "
+                         f"{time_constant!r}")
+    if not (np.isfinite(damping_ratio) and damping_ratio >= 0):
+        raise ValueError(f"stop damping ratio: expected a number >= 0, got {damping_ratio!r}")
+    inertia = np.diag(robot.mass_matrix(q))
+    w = 1.0 / time_constant
+    return inertia * w ** 2, 2.0 * damping_ratio * inertia * w
+
+
+def excursions(q, lower, upper, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per joint, over a trajectory ``q`` (K+1, n) sampled every ``dt``: the time spent beyond a
+    limit (s; samples beyond it times dt) and the largest excursion beyond it (rad or m; 0 if
+    the joint stayed inside)."""
+    q = np.asarray(q, dtype=float)
+    beyond = np.maximum(q - np.asarray(upper, float), np.asarray(lower, float) - q)
+    return (beyond > 0).sum(axis=0) * dt, np.maximum(beyond.max(axis=0), 0.0)
