@@ -141,13 +141,15 @@ def stop_parameters(robot, q, time_constant: float = STOP_TIME_CONSTANT,
     """(stiffness, damping) of the hard stops: each joint's stop is a spring-damper of natural
     frequency ``w = 1 / time_constant`` and damping ratio ``damping_ratio`` against the joint's
     diagonal inertia ``M_ii(q)`` (armature included): ``k = M_ii w^2``, ``d = 2 zeta M_ii w``.
-    At the effort limit the stop gives way by ``tau_max / k`` (0.04 deg for the Puma's wrist)."""
+    At the effort limit the stop gives way by ``tau_max / k`` (0.034 deg for the Puma's wrist
+    joint 5 at 2 ms). ``q`` may be symbolic (the C users' ``<robot>_sim_limits``)."""
     if not (np.isfinite(time_constant) and time_constant > 0):
         raise ValueError(f"stop time constant: expected a positive number of seconds, got "
                          f"{time_constant!r}")
     if not (np.isfinite(damping_ratio) and damping_ratio >= 0):
         raise ValueError(f"stop damping ratio: expected a number >= 0, got {damping_ratio!r}")
-    inertia = np.diag(robot.mass_matrix(q))
+    M = robot.mass_matrix(q)
+    inertia = ca.diag(M) if is_symbolic(q) else np.diag(M)
     w = 1.0 / time_constant
     return inertia * w ** 2, 2.0 * damping_ratio * inertia * w
 

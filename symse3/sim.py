@@ -250,11 +250,13 @@ def state_layout(n: int) -> dict[str, tuple[slice, tuple[int, int]]]:
 def packing_functions(robot) -> dict[str, ca.Function]:
     """Functions that assemble the packed vectors from named parts (for C users, generated with
     the step by ``symse3 codegen``): ``<robot>_sim_parameters(K1, K2, KD, w, k_null, d_null,
-    q_nominal, Kp, Kd, lag, drift_rate, drift_scale, dt) -> p``,
+    q_nominal, Kp, Kd, lag, drift_rate, drift_scale, dt, tau_max, k_limit, limit_margin,
+    sr_damping, sr_mu0, sr_length, effort, stop_stiffness, stop_damping) -> p``, its limit
+    parts with their defaults ``<robot>_sim_limits(q0) -> (tau_max, ..., stop_damping)``,
     ``<robot>_sim_reference(g_r, X_r, dX_r, q_r, dq_r, ddq_r) -> ref`` and
     ``<robot>_sim_state(q, dq, tau_act, drift) -> x``."""
     n = robot.nq
-    out = {}
+    out = {"limits": _limits_function(robot)}
     for key, layout, result in (("parameters", parameter_layout(n), "p"),
                                 ("reference", reference_layout(n), "ref"),
                                 ("state", state_layout(n), "x")):
@@ -262,6 +264,21 @@ def packing_functions(robot) -> dict[str, ca.Function]:
         out[key] = ca.Function(f"{robot.name}_sim_{key}", syms,
                                [ca.vertcat(*[ca.vec(s) for s in syms])], list(layout), [result])
     return out
+
+
+def _limits_function(robot) -> ca.Function:
+    """``<robot>_sim_limits(q0) -> (tau_max, k_limit, limit_margin, sr_damping, sr_mu0,
+    sr_length, effort, stop_stiffness, stop_damping)``: the default limit handling
+    (control.Limits()) and plant limits (PlantLimits() at q0), the limit parts of p."""
+    q = ca.SX.sym("q0", robot.nq)
+    handling = control.Limits().vectors(robot)
+    effort = limits.effort_limits(robot)
+    k, d = limits.stop_parameters(robot, q)
+    values = {**{key: ca.DM(v) for key, v in handling.items()}, "effort": ca.DM(effort),
+              "stop_stiffness": k, "stop_damping": d}
+    names = list(parameter_layout(robot.nq))[13:]
+    return ca.Function(f"{robot.name}_sim_limits", [q], [ca.densify(ca.SX(values[k]))
+                                                         for k in names], ["q0"], names)
 
 
 def _size(layout) -> int:

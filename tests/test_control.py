@@ -551,19 +551,22 @@ def test_robot_controller_functions_and_their_generated_c():
         dq = rng.normal(0, 0.5, 9)
         g, X = robot.fk(q), robot.jacobian(q) @ dq
         gr, Xr, dXr = g @ _rand_pose(rng, 0.2), rng.normal(size=6), rng.normal(size=6)
+        lim = control.Limits(tau_max=rng.uniform(1, 20, 9)).vectors(robot)  # some clip
         args = [q, dq, gr, Xr, dXr, K1, K2, KD, rng.uniform(0.5, 2, 9), rng.uniform(0, 2, 9),
-                rng.uniform(0, 3, 9), q + 0.1]
+                rng.uniform(0, 3, 9), q + 0.1, *lim.values()]
         for f in fns[:2]:
             sx = [np.array(v).ravel() for v in f(*args)]
             c = [np.array(v).ravel() for v in lib[f.name()](*args)]
             assert all(np.abs(a - b).max() <= 1e-12 * (1 + np.abs(a).max())
                        for a, b in zip(sx, c, strict=True))
+            assert np.array_equal(sx[0], np.clip(sx[4], -lim["tau_max"], lim["tau_max"]))
             assert np.allclose(sx[1], control.workspace_feedforward(g, X, gr, Xr, dXr),
                                atol=1e-12)
             assert np.allclose(sx[2], control.workspace_feedback(g, X, gr, Xr, K1, K2, KD),
                                atol=1e-12)
             assert np.isclose(sx[3][0], control.error_function(g, gr, K1, K2), atol=1e-12)
         jargs = [q, dq, q + 0.01, dq + 0.1, rng.normal(size=9), rng.uniform(0, 50, 9),
-                 rng.uniform(0, 5, 9)]
+                 rng.uniform(0, 5, 9), lim["tau_max"]]
         a, b = np.array(fns[2](*jargs)), np.array(lib[fns[2].name()](*jargs))
+        assert np.array_equal(a[0], np.clip(a[1], -lim["tau_max"][:, None], lim["tau_max"][:, None]))
         assert np.abs(a - b).max() <= 1e-12 * (1 + np.abs(a).max())

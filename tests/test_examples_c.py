@@ -55,7 +55,7 @@ def example_output(tmp_path_factory):
                                f"BUILD={cached / 'build'}"], capture_output=True, text=True)
         assert proc.returncode == 0, proc.stderr
     out = subprocess.run([str(exe)], capture_output=True, text=True, check=True)
-    return out.stdout
+    return exe, out.stdout
 
 
 def _python_loop():
@@ -72,9 +72,15 @@ def _python_loop():
         np.hstack(poses), np.tile(XI[:, None], STEPS + 1), 0, 0, 0, 0))
     lag = np.r_[[BASE_LAG] * 3, np.zeros(6)]
     k_null = np.r_[0.0, 0.0, np.ones(7)]
+    limit_parts = pack["limits"](q_nominal)  # the example's limits: the defaults
     p = np.array(pack["parameters"](16 * np.eye(3), 16 * np.eye(3), 8 * np.eye(6), np.ones(n),
                                     k_null, 2 * np.ones(n), q_nominal, zero, zero, lag, zero,
-                                    zero, DT)).ravel()
+                                    zero, DT, *limit_parts)).ravel()
+    default = sim.pack_parameters(robot, sim.Gains(), sim.Disturbances(), DT, q_nominal,
+                                  q_nominal, plant_limits=sim.PlantLimits())
+    lay = sim.parameter_layout(n)
+    for name in list(lay)[13:]:  # the generated defaults are simulate()'s
+        assert np.array_equal(p[lay[name][0]], default[lay[name][0]]), name
     x0 = np.concatenate([q_nominal + Q_ERROR, np.zeros(3 * n)])
     run = sim.run_function(robot, "workspace-dynamic", "inertia_diagonal", "zoh", STEPS)
     X, _, E = run(x0, refs, p)
@@ -82,7 +88,7 @@ def _python_loop():
 
 
 def test_example_matches_the_python_simulation(example_output):
-    lines = dict(line.split(" ", 1) for line in example_output.strip().splitlines())
+    lines = dict(line.split(" ", 1) for line in example_output[1].strip().splitlines())
     x_c = np.array([float(v) for v in lines["state"].split()])
     x_py, E = _python_loop()
     assert x_c.shape == x_py.shape == (36,)
@@ -92,6 +98,17 @@ def test_example_matches_the_python_simulation(example_output):
     assert E[0, 0] > 0.29 and E[0, -1] < 1e-4 and E[1, -1] < 1e-4
     final = [float(v) for v in lines["pose_error_final"].split()[::2]]
     assert abs(final[1] - E[1, -1]) < 1e-9
+
+
+@pytest.mark.parametrize("arg", ["1e3", "0", "-5", "10x", "", "99999999999999999999999"])
+def test_example_refuses_a_bad_step_count(example_output, arg):
+    """``closed_loop 1e3`` used to run 1 step (atol); now anything but a positive integer is a
+    usage error (exit 2), and a valid count runs exactly that many steps."""
+    exe = example_output[0]
+    proc = subprocess.run([str(exe), arg], capture_output=True, text=True)
+    assert proc.returncode == 2 and "positive integer" in proc.stderr and proc.stdout == ""
+    ok = subprocess.run([str(exe), "7"], capture_output=True, text=True, check=True)
+    assert "steps 7 " in ok.stdout
 
 
 _JOINT = """

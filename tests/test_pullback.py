@@ -21,6 +21,9 @@ from symse3.robot import mobile_manipulator
 K1 = np.diag([3.0, 4.0, 6.0])
 K2 = np.diag([1.0, 4.0, 5.0])
 KD = np.diag([4.0, 5.0, 6.0, 4.0, 5.0, 6.0])
+# the ideal controllers of the paper: no saturation, no joint-limit term, undamped pseudoinverse
+# (the random states below are anywhere in the joint space, some near a limit or a singularity)
+IDEAL = control.Limits.off()
 
 
 @pytest.fixture(scope="module")
@@ -138,9 +141,10 @@ def test_dynamic_pullback_realises_the_rigid_body_acceleration(robot, states, we
     for s in states:
         tau = control.workspace_torque(robot, s["q"], s["dq"], s["gr"], s["Xr"], s["dXr"], K1,
                                        K2, KD, k_null=2.0, d_null=3.0,
-                                       q_nominal=s["q"] + s["null"], weighting=weighting)
+                                       q_nominal=s["q"] + s["null"], weighting=weighting,
+                                       limits=IDEAL)
         tau0 = control.workspace_torque(robot, s["q"], s["dq"], s["gr"], s["Xr"], s["dXr"], K1,
-                                        K2, KD, weighting=weighting)
+                                        K2, KD, weighting=weighting, limits=IDEAL)
         f = control.workspace_wrench(s["g"], s["X"], s["gr"], s["Xr"], s["dXr"], K1, K2, KD)
         target = se3.coad(s["X"]) @ s["X"] + f
         for t in (tau, tau0):
@@ -165,7 +169,7 @@ def test_inertia_weighted_dynamic_pullback_is_the_operational_space_law(robot, s
         tau = control.pullback_dynamic(J, Jd, s["X"], f, M, h, W=M)
         assert np.abs(tau - ref).max() < 1e-9 * (1 + np.abs(ref).max())
         ours = control.workspace_torque(robot, s["q"], s["dq"], s["gr"], s["Xr"], s["dXr"], K1,
-                                        K2, KD, weighting="inertia")
+                                        K2, KD, weighting="inertia", limits=IDEAL)
         assert np.abs(ours - ref).max() < 1e-9 * (1 + np.abs(ref).max())
 
 
@@ -179,7 +183,8 @@ def test_pinv_pullback_misses_the_velocity_product_terms(robot, states):
         tau = control.pullback_pseudoinverse(J, f, M, h, null=s["null"], W=np.diag(M))
         ours = control.workspace_torque(robot, s["q"], s["dq"], s["gr"], s["Xr"], s["dXr"], K1,
                                         K2, KD, k_null=1.0, d_null=0.0,
-                                        q_nominal=s["q"] + s["null"], pullback="pinv")
+                                        q_nominal=s["q"] + s["null"], pullback="pinv",
+                                        limits=IDEAL)
         assert np.abs(tau - ours).max() < 1e-9 * (1 + np.abs(tau).max())
         acc, _ = _pin_ee_acceleration(robot, s["q"], s["dq"], tau)
         assert np.abs(acc - (f + Jd)).max() < 1e-9 * (1 + np.abs(f).max())
@@ -216,10 +221,11 @@ def test_joint_controller_is_rnea_at_the_reference_plus_pd(robot, states):
         M = np.triu(M) + np.triu(M, 1).T
         ref = (M @ ddqr + pin.rnea(model, data, pq, dqr, np.zeros(9)) + Kp * (qr - s["q"])
                + Kd * (dqr - s["dq"]))
-        tau = control.joint_torque(robot, s["q"], s["dq"], qr, dqr, ddqr, Kp, Kd)
+        tau = control.joint_torque(robot, s["q"], s["dq"], qr, dqr, ddqr, Kp, Kd, np.inf)
         assert np.abs(tau - ref).max() < 1e-9 * (1 + np.abs(ref).max())
     s = states[0]  # on the reference, eq. (22) is inverse dynamics
-    tau = control.joint_torque(robot, s["q"], s["dq"], s["q"], s["dq"], s["null"], Kp, Kd)
+    tau = control.joint_torque(robot, s["q"], s["dq"], s["q"], s["dq"], s["null"], Kp, Kd,
+                               np.inf)
     assert np.abs(tau - pin.rnea(model, data, robot.pin_configuration(s["q"]), s["dq"],
                                  s["null"])).max() < 1e-9
 

@@ -11,11 +11,16 @@
  * dynamics and the helpers used here. The reference is the screw motion
  * g_r(t) = fk(q_nominal) exp(t XI) (constant body twist XI, zero twist derivative); the robot
  * starts away from it (arm joints offset by Q_ERROR, at rest) and the base actuators lag with a
- * 50 ms time constant. Prints the time per step and the final state with 17 digits
- * (tests/test_examples_c.py compares it with the same loop simulated from Python).
+ * 50 ms time constant. The robot's limits are on, as in symse3.sim.simulate: the controller
+ * clips its torque to the effort limits, keeps the joints off their limits through the null
+ * space and damps its pseudoinverse near singularities; the simulated robot has hard stops and
+ * saturating actuators (the defaults of the generated mobile_manipulator_sim_limits). Prints the
+ * time per step and the final state with 17 digits (tests/test_examples_c.py compares it with the
+ * same loop simulated from Python).
  *
- * Usage: closed_loop [steps]      (default 10000 steps of 1 ms)
+ * Usage: closed_loop [steps]      (default 10000 steps of 1 ms; a positive integer)
  */
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -27,8 +32,8 @@
 #define N 9                      /* joints: base x, y, yaw, Puma joints 1-6 */
 #define NX (4 * N)               /* state: q, dq, actuator (lag) torques, odometry drift */
 #define NREF (28 + 3 * N)        /* reference: g_r (4x4), X_r, dX_r, q_r, dq_r, ddq_r */
-#define NY (2 * N + 12)          /* step outputs: tau_cmd, tau_applied, f_ff, f_pd */
-#define NP (54 + 9 * N + 1)      /* parameters: K1, K2, KD, 9 per-joint vectors, dt */
+#define NY (3 * N + 12)          /* step outputs: tau_cmd, tau_applied, f_ff, f_pd, tau_unclipped */
+#define NP (54 + 15 * N + 4)     /* parameters: K1, K2, KD, 15 per-joint vectors, dt, 3 scalars */
 
 #define STEP mobile_manipulator_sim_workspace_dynamic_inertia_diagonal_zoh
 
@@ -96,10 +101,20 @@ static void reference(const double* g0, double t, double* ref) {
   CALL(mobile_manipulator_sim_reference, arg, res);
 }
 
+/* the step count: a whole positive decimal number, nothing else ("1e3", "10x", "-5" are refused) */
+static long parse_steps(const char* text) {
+  char* end = NULL;
+  errno = 0;
+  long steps = strtol(text, &end, 10);
+  if (errno != 0 || end == text || *end != '\0' || steps < 1) return -1;
+  return steps;
+}
+
 int main(int argc, char** argv) {
-  long steps = argc > 1 ? atol(argv[1]) : 10000;
-  if (steps < 1) {
-    fprintf(stderr, "usage: %s [steps >= 1]\n", argv[0]);
+  long steps = 10000;
+  if (argc > 2 || (argc == 2 && (steps = parse_steps(argv[1])) < 0)) {
+    fprintf(stderr, "usage: %s [steps]   (steps: a positive integer, default 10000; got '%s')\n",
+            argv[0], argc > 1 ? argv[1] : "");
     return 2;
   }
   /* parameters: gains of Prop. 3, weights, null space, (unused) joint gains, disturbances */
@@ -113,10 +128,20 @@ int main(int argc, char** argv) {
     d_null[i] = 2.0;                /* self-motion damping */
   }
   for (int i = 0; i < 3; ++i) lag[i] = BASE_LAG;
+  /* the limit handling and the plant's limits: the defaults, stops tuned at Q_NOMINAL */
+  double tau_max[N], k_limit[N], margin[N], sr_damping, sr_mu0, sr_length, effort[N], stop_k[N],
+      stop_d[N];
+  {
+    const double* arg[1] = {Q_NOMINAL};
+    double* res[9] = {tau_max, k_limit, margin, &sr_damping, &sr_mu0, &sr_length, effort, stop_k,
+                      stop_d};
+    CALL(mobile_manipulator_sim_limits, arg, res);
+  }
   double p[NP];
   {
-    const double* arg[13] = {K1, K2, KD, w, k_null, d_null, Q_NOMINAL, zero, zero,
-                             lag, zero, zero, &DT};
+    const double* arg[22] = {K1, K2, KD, w, k_null, d_null, Q_NOMINAL, zero, zero,
+                             lag, zero, zero, &DT, tau_max, k_limit, margin, &sr_damping,
+                             &sr_mu0, &sr_length, effort, stop_k, stop_d};
     double* res[1] = {p};
     CALL(mobile_manipulator_sim_parameters, arg, res);
   }
