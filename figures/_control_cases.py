@@ -21,6 +21,11 @@ at the end-effector pose of that configuration, T = 6 s, simulated at 1 kHz by
   0.57 deg/s in yaw, plus a 3 % scale error), a first-order lag of the base actuators (T = 0.2 s:
   bandwidth 0.8 Hz, "one or two orders of magnitude slower than the arm", whose actuators are
   ideal), and both.
+* Limits (study_limits): :data:`STIFF` gains (900 I, 900 I, 60 I: 30 rad/s, high but stable,
+  asking for twice the effort limits at the start), the limit cases :data:`LIMIT_CASES` (ideal
+  controller and plant; ideal controller on a plant with hard stops and saturating actuators;
+  the controller's limit handling on that plant) and the reference through the wrist
+  singularity (:func:`singular_reference`).
 """
 
 from __future__ import annotations
@@ -30,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from symse3 import casteljau, se3, sim, so3
+from symse3 import casteljau, control, se3, sim, so3
 from symse3.robot import mobile_manipulator
 
 Q_START = sim.PAPER_Q0
@@ -46,6 +51,7 @@ FIG9_INITIAL_ERROR = 2.0 * sim.PAPER_INITIAL_ERROR
 _I3, _I6 = np.eye(3), np.eye(6)
 TUNED = dict(K1=16.0 * _I3, K2=16.0 * _I3, KD=8.0 * _I6)
 HIGH = dict(K1=100.0 * _I3, K2=100.0 * _I3, KD=20.0 * _I6)
+STIFF = dict(K1=900.0 * _I3, K2=900.0 * _I3, KD=60.0 * _I6)
 #: weight factor of the three base joints (x, y, yaw) in the "heavy base" cases
 BASE_WEIGHT = 100.0
 
@@ -150,14 +156,39 @@ DISTURBANCES = {
 def run(reference_key: str, controller: str = WORKSPACE, *, initial_error=INITIAL_ERROR,
         gains: sim.Gains | None = None, disturbances: sim.Disturbances | None = None,
         weighting: str = "inertia_diagonal", quick: bool = False,
-        compiled: bool | None = None) -> sim.SimResult:
+        compiled: bool | None = None, **limits) -> sim.SimResult:
     """One closed-loop run of the scenario: from ``Q_START + initial_error`` along the reference
     (the joint controller's IK reference starts at Q_START), full horizon and generated C, or
     (quick) the first QUICK_DURATION seconds in CasADi's virtual machine; ``compiled`` chooses
-    generated C or the virtual machine explicitly."""
+    generated C or the virtual machine explicitly; ``limits``: ``limits``, ``limit_handling``,
+    ``plant`` of ``sim.simulate`` (default: its defaults, limits on)."""
     curve = reference(reference_key)
     return sim.simulate(
         robot(), curve, controller, q0=Q_START + np.asarray(initial_error), dt=DT,
         duration=QUICK_DURATION if quick else curve.T, gains=gains or sim.Gains(**TUNED),
         disturbances=disturbances, weighting=weighting, q_reference0=Q_START,
-        compiled=not quick if compiled is None else compiled)
+        compiled=not quick if compiled is None else compiled, **limits)
+
+
+#: key -> (label, simulate options): the limit cases of study_limits.
+LIMIT_CASES = {
+    "ideal": ("ideal controller, ideal plant",
+              dict(limits=False, limit_handling=control.Limits.off())),
+    "stops": ("ideal controller, plant with stops and saturation",
+              dict(limits=True, limit_handling=control.Limits.off())),
+    "handled": ("limit handling on, plant with stops and saturation",
+                dict(limits=True, limit_handling=control.Limits())),
+}
+
+
+def singular_reference(robot, T: float = 4.0) -> tuple[np.ndarray, casteljau.Curve]:
+    """(q_a, curve): a rest-to-rest screw cubic that turns the end effector about joint 5's axis
+    from q5 = +0.5 to -0.5 rad with the arm L-shaped (q2 = q3 = 0, the base at the origin).
+    Halfway the wrist is straight: joints 4 and 6 are aligned with the base yaw and joint 1, and
+    the 9-joint Jacobian loses rank (no joint turns about the horizontal axis normal to joint
+    5's), so the reference passes through a singularity of the whole robot."""
+    qa = np.zeros(9)
+    qa[7] = 0.5
+    qb = qa.copy()
+    qb[7] = -0.5
+    return qa, casteljau.cubic(robot.fk(qa), np.zeros(6), robot.fk(qb), np.zeros(6), "screw", T)

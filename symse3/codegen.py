@@ -389,6 +389,12 @@ class CFunction:
         self._entry = getattr(self._dll, name)
         self._entry.restype = ctypes.c_int
         self._work = PerThread(self._allocate)
+        # the shapes, read once: each query of a casadi.Function costs microseconds, which a
+        # per-step call (a loop around another plant) would pay ten times
+        self._name = name
+        self._inputs = [(function.name_in(i), function.size_in(i), function.numel_in(i))
+                        for i in range(function.n_in())]
+        self._outputs = [function.size_out(i) for i in range(function.n_out())]
 
     def _allocate(self):
         """This thread's pointer arrays and integer and real work arrays."""
@@ -398,24 +404,24 @@ class CFunction:
                 iw.ctypes.data_as(ctypes.c_void_p), w.ctypes.data_as(ctypes.c_void_p))
 
     def __call__(self, *args) -> list[np.ndarray]:
-        f = self.function
-        if len(args) != f.n_in():
-            raise TypeError(f"{f.name()}: expected {f.n_in()} inputs, got {len(args)}")
+        name = self._name
+        if len(args) != len(self._inputs):
+            raise TypeError(f"{name}: expected {len(self._inputs)} inputs, got {len(args)}")
         arg, res, _, _, iw, w = self._work.get()
         ins = []
-        for i, a in enumerate(args):
+        for i, (a, (arg_name, shape, numel)) in enumerate(zip(args, self._inputs, strict=True)):
             x = np.asarray(a, dtype=np.float64)
-            if x.size != f.numel_in(i):
-                raise ValueError(f"{f.name()}: input {f.name_in(i)} needs {f.numel_in(i)} "
-                                 f"numbers {f.size_in(i)}, got shape {x.shape}")
-            ins.append(np.asfortranarray(x.reshape(f.size_in(i), order="F")))
+            if x.size != numel:
+                raise ValueError(f"{name}: input {arg_name} needs {numel} numbers {shape}, got "
+                                 f"shape {x.shape}")
+            ins.append(np.asfortranarray(x.reshape(shape, order="F")))
             arg[i] = ins[-1].ctypes.data
-        outs = [np.zeros(f.size_out(i), order="F") for i in range(f.n_out())]
+        outs = [np.zeros(shape, order="F") for shape in self._outputs]
         for i, o in enumerate(outs):
             res[i] = o.ctypes.data
         status = self._entry(arg, res, iw, w, 0)
         if status != 0:
-            raise RuntimeError(f"{f.name()}: the generated code returned {status}")
+            raise RuntimeError(f"{name}: the generated code returned {status}")
         return outs
 
 

@@ -18,7 +18,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from symse3 import casteljau, codegen, control, limits, se3, sim
+from figures._control_cases import singular_reference
+from symse3 import codegen, control, limits, se3, sim
 from symse3.robot import mobile_manipulator
 
 DRIFT = sim.Disturbances(drift_rate=(0.02, 0.02, 0.01), drift_scale=0.03)  # the study's
@@ -158,21 +159,9 @@ def test_a_drift_keeps_every_joint_within_its_limits(drift_runs, controller):
         assert b[key] < 2 * a[key], key
 
 
-def _singular_reference(robot):
-    """A pure rotation of the end effector about joint 5's axis, from q5 = +0.5 to -0.5 rad with
-    the arm L-shaped (q2 = q3 = 0): halfway the wrist is straight and the 9-joint Jacobian has
-    rank 5 (joints 4 and 6 aligned with the base yaw, no joint turns about the missing axis)."""
-    qa = np.zeros(9)
-    qa[7] = 0.5
-    qb = qa.copy()
-    qb[7] = -0.5
-    return qa, casteljau.cubic(robot.fk(qa), np.zeros(6), robot.fk(qb), np.zeros(6), "screw",
-                               4.0)
-
-
 @pytest.fixture(scope="module")
 def singular_runs(robot):
-    qa, curve = _singular_reference(robot)
+    qa, curve = singular_reference(robot)
     out = {}
     for name, handling in (("damped", control.Limits()),
                            ("undamped", control.Limits(damping=0.0)),
