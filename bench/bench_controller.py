@@ -133,7 +133,10 @@ def main(argv=None) -> None:
     rng = np.random.default_rng(0)
     qs, dqs, grs, Xrs, dXrs = _states(robot, n, rng)
     ws = control.workspace_controller(robot, "dynamic", "inertia_diagonal")
-    fixed = [K1, K2, KD, W_FACTORS, K_NULL, D_NULL, Q0]
+    # the limit handling is computed but inactive (Limits.off(): no clipping, zero joint-limit
+    # gain, zero damping), so that the torques equal the numpy controller's, which has none
+    fixed = [K1, K2, KD, W_FACTORS, K_NULL, D_NULL, Q0,
+             *control.Limits.off().vectors(robot).values()]
     one = [qs[0], dqs[0], grs[0], Xrs[0], dXrs[0], *fixed]
     batch = ws.map(n)
     tile = [np.tile(np.asarray(a).reshape(len(a), -1), (1, n)) for a in fixed]  # time_c: dense
@@ -141,9 +144,11 @@ def main(argv=None) -> None:
 
     jc = control.joint_controller(robot)
     Kp, Kd = 100 * np.ones(9), 20 * np.ones(9)
-    j_one = [qs[0], dqs[0], qs[0] + 0.01, dqs[0], dXrs[0, :1].repeat(9), Kp, Kd]
+    tmax = np.full(9, np.inf)
+    j_one = [qs[0], dqs[0], qs[0] + 0.01, dqs[0], dXrs[0, :1].repeat(9), Kp, Kd, tmax]
     j_in = [qs.T, dqs.T, (qs + 0.01).T, dqs.T, rng.normal(size=(9, n)),
-            np.tile(Kp[:, None], (1, n)), np.tile(Kd[:, None], (1, n))]
+            np.tile(Kp[:, None], (1, n)), np.tile(Kd[:, None], (1, n)),
+            np.tile(tmax[:, None], (1, n))]
 
     # same results (C vs numpy + Pinocchio)
     lib = codegen.build([ws, batch, jc, jc.map(n)], "bench_controller")
@@ -151,7 +156,7 @@ def main(argv=None) -> None:
     tau_c = np.array(lib[batch.name()](*batch_in)[0]).T
     tau_np = np.array([npc(qs[i], dqs[i], grs[i], Xrs[i], dXrs[i]) for i in range(n)])
     err_ws = np.max(np.abs(tau_c - tau_np) / (1 + np.abs(tau_np).max(axis=1, keepdims=True)))
-    tj_c = np.array(lib[jc.map(n).name()](*j_in)).T
+    tj_c = np.array(lib[jc.map(n).name()](*j_in)[0]).T
     tj_np = np.array([npj(qs[i], dqs[i], j_in[2][:, i], dqs[i], j_in[4][:, i], Kp, Kd)
                       for i in range(n)])
     err_j = np.max(np.abs(tj_c - tj_np) / (1 + np.abs(tj_np).max(axis=1, keepdims=True)))

@@ -1,4 +1,4 @@
-"""Study: the robot's physical limits (joint limits, effort limits, a singularity), in our simulator and in MuJoCo.
+"""Study: the robot's physical limits (joint and effort limits, a singularity), ours and MuJoCo.
 
 Not a figure of the paper, which leaves the limits to "standard ways" (Section 1, eq. 22). The
 drift case of the control study (odometry drift of the base) on the Fig. 2-like reference, from

@@ -27,13 +27,13 @@ cached ``casadi.Function``, available as ``fn.function()``). Numeric gains are c
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
 from symse3 import ik, limits, se3, so3
-from symse3._dual import SYMBOLIC, check_numeric, check_real, dual, is_symbolic, to_numpy
+from symse3._dual import SYMBOLIC, check_numeric, dual, is_symbolic, to_numpy
+from symse3.limits import Limits
 
 __all__ = ["check_gains", "group_error", "transported_reference", "velocity_error",
            "error_function", "phi_gradient", "workspace_feedforward", "workspace_feedback",
@@ -567,56 +567,6 @@ def joint_weights(M, w, weighting: str):
         s = ca.sqrt(w)
         return (s @ s.T) * M
     raise ValueError(f"weighting: expected one of {WEIGHTINGS}, got {weighting!r}")
-
-
-@dataclass(frozen=True)
-class Limits:
-    """The limit handling of the controllers (docs/control.md#limits), all run-time values.
-
-    ``saturate``: clip the commanded torque to the effort limits ``tau_max`` (default
-    :func:`symse3.limits.effort_limits` of the robot; the unclipped torque stays available).
-    ``limit_gain`` (1/s^2) and ``limit_margin`` (rad or m per joint, default
-    :func:`symse3.limits.default_margins`): the joint-limit term of eq. (21) in the null space of
-    the task (0 turns it off). ``damping``, ``mu0``, ``length``: the singularity-robust
-    pseudoinverse (:func:`symse3.ik.singularity_damping`; ``damping = 0``: the undamped
-    inverse). Defaults: all on; the damping acts only where the normalised manipulability falls
-    below ``mu0`` = 0.005, below its smallest value on every reference of the study.
-    """
-
-    saturate: bool = True
-    tau_max: object = None
-    limit_gain: object = limits.LIMIT_GAIN
-    limit_margin: object = None
-    damping: float = 0.1
-    mu0: float = 0.005
-    length: float = 0.5
-
-    @classmethod
-    def off(cls) -> Limits:
-        """No saturation, no joint-limit term, no damping: the ideal controllers of the paper."""
-        return cls(saturate=False, limit_gain=0.0, damping=0.0)
-
-    def vectors(self, robot) -> dict[str, np.ndarray]:
-        """Checked run-time inputs of the controller Functions: ``tau_max``, ``k_limit``,
-        ``limit_margin`` (n each), ``sr_damping``, ``sr_mu0``, ``sr_length``; ValueError if bad."""
-        n = robot.nq
-        tau_max = limits.effort_limits(robot) if self.tau_max is None else \
-            np.asarray(self.tau_max, dtype=float) * np.ones(n)
-        if tau_max.shape != (n,) or np.any(np.isnan(tau_max)) or np.any(tau_max <= 0):
-            raise ValueError(f"tau_max: expected {n} positive limits (inf: none), got "
-                             f"{np.asarray(self.tau_max).tolist()}")
-        if not self.saturate:
-            tau_max = np.full(n, np.inf)
-        k = _vector(self.limit_gain, n, "limit_gain")
-        margin = _vector(self.limit_margin, n, "limit_margin", default=limits.default_margins(robot))
-        damping, mu0, length = (check_real(getattr(self, a), a) for a in ("damping", "mu0",
-                                                                           "length"))
-        if np.any(k < 0) or np.any(margin < 0) or damping < 0 or not 0 < mu0 <= 1 or length <= 0:
-            raise ValueError(f"limits: expected limit_gain, limit_margin, damping >= 0, mu0 in "
-                             f"(0, 1] and length > 0, got {self}")
-        return {"tau_max": tau_max, "k_limit": k, "limit_margin": margin,
-                "sr_damping": np.array([damping]), "sr_mu0": np.array([mu0]),
-                "sr_length": np.array([length])}
 
 
 def workspace_torque_expressions(robot, q, dq, g, X, gr, Xr, dXr, K1, K2, KD, w, k_null,

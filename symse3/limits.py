@@ -11,7 +11,9 @@ of in standard ways"). This module holds the standard ways, as expressions that 
   eq. (21) that the workspace controllers project onto the null space of the task;
 * :func:`stop_torque`: the simulator's hard stop, a stiff one-sided spring-damper that never
   pulls (docs/simulator.md says why this model);
-* :func:`excursions`: per joint, the time spent beyond a limit and the largest excursion.
+* :func:`excursions`: per joint, the time spent beyond a limit and the largest excursion;
+* :class:`Limits` (``symse3.control.Limits``): the controllers' limit handling, and
+  :class:`PlantLimits` (``symse3.sim.PlantLimits``): the simulated plant's limits.
 
 Every function takes CasADi SX/MX or numpy arrays; limits that are infinite (continuous joints)
 produce no term at all. The singularity-robust (damped) pseudoinverse is
@@ -20,14 +22,16 @@ produce no term at all. The singularity-robust (damped) pseudoinverse is
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import casadi as ca
 import numpy as np
 
-from symse3._dual import is_symbolic
+from symse3._dual import check_real, is_symbolic
 
-__all__ = ["effort_limits", "default_margins", "saturate", "joint_limit_term", "stop_torque",
-           "stop_parameters", "excursions", "LIMIT_GAIN", "MARGIN_REVOLUTE", "MARGIN_PRISMATIC",
-           "STOP_TIME_CONSTANT"]
+__all__ = ["Limits", "PlantLimits", "NO_PLANT_LIMITS", "effort_limits", "default_margins",
+           "saturate", "joint_limit_term", "stop_torque", "stop_parameters", "excursions",
+           "LIMIT_GAIN", "MARGIN_REVOLUTE", "MARGIN_PRISMATIC", "STOP_TIME_CONSTANT"]
 
 #: Default stiffness of the joint-limit term (1/s^2): the commanded self-motion acceleration per
 #: unit of penetration into the margin.
@@ -161,3 +165,100 @@ def excursions(q, lower, upper, dt: float) -> tuple[np.ndarray, np.ndarray]:
     q = np.asarray(q, dtype=float)
     beyond = np.maximum(q - np.asarray(upper, float), np.asarray(lower, float) - q)
     return (beyond > 0).sum(axis=0) * dt, np.maximum(beyond.max(axis=0), 0.0)
+
+def _per_joint(x, n, name, default=None):
+    """n finite numbers from one or n; ValueError otherwise."""
+    a = np.asarray(default if x is None else x, dtype=float)
+    a = np.full(n, float(a)) if a.ndim == 0 else a.reshape(-1)
+    if a.shape != (n,) or not np.all(np.isfinite(a)):
+        raise ValueError(f"{name}: expected {n} finite numbers (or one), got "
+                         f"{np.asarray(x).tolist()}")
+    return a
+
+
+# ---------------------------------------------------------------------------------------------
+# the settings: the controllers' limit handling and the plant's limits
+# ---------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Limits:
+    """The limit handling of the controllers (docs/control.md#limits), all run-time values.
+
+    ``saturate``: clip the commanded torque to the effort limits ``tau_max`` (default
+    :func:`symse3.limits.effort_limits` of the robot; the unclipped torque stays available).
+    ``limit_gain`` (1/s^2) and ``limit_margin`` (rad or m per joint, default
+    :func:`symse3.limits.default_margins`): the joint-limit term of eq. (21) in the null space of
+    the task (0 turns it off). ``damping``, ``mu0``, ``length``: the singularity-robust
+    pseudoinverse (:func:`symse3.ik.singularity_damping`; ``damping = 0``: the undamped
+    inverse). Defaults: all on; the damping acts only where the normalised manipulability falls
+    below ``mu0`` = 0.005, below its smallest value on every reference of the study.
+    """
+
+    saturate: bool = True
+    tau_max: object = None
+    limit_gain: object = LIMIT_GAIN
+    limit_margin: object = None
+    damping: float = 0.1
+    mu0: float = 0.005
+    length: float = 0.5
+
+    @classmethod
+    def off(cls) -> Limits:
+        """No saturation, no joint-limit term, no damping: the ideal controllers of the paper."""
+        return cls(saturate=False, limit_gain=0.0, damping=0.0)
+
+    def vectors(self, robot) -> dict[str, np.ndarray]:
+        """Checked run-time inputs of the controller Functions: ``tau_max``, ``k_limit``,
+        ``limit_margin`` (n each), ``sr_damping``, ``sr_mu0``, ``sr_length``; ValueError if bad."""
+        n = robot.nq
+        tau_max = effort_limits(robot) if self.tau_max is None else \
+            np.asarray(self.tau_max, dtype=float) * np.ones(n)
+        if tau_max.shape != (n,) or np.any(np.isnan(tau_max)) or np.any(tau_max <= 0):
+            raise ValueError(f"tau_max: expected {n} positive limits (inf: none), got "
+                             f"{np.asarray(self.tau_max).tolist()}")
+        if not self.saturate:
+            tau_max = np.full(n, np.inf)
+        k = _per_joint(self.limit_gain, n, "limit_gain")
+        margin = _per_joint(self.limit_margin, n, "limit_margin",
+                         default=default_margins(robot))
+        damping, mu0, length = (check_real(getattr(self, a), a) for a in ("damping", "mu0",
+                                                                           "length"))
+        if np.any(k < 0) or np.any(margin < 0) or damping < 0 or not 0 < mu0 <= 1 or length <= 0:
+            raise ValueError(f"limits: expected limit_gain, limit_margin, damping >= 0, mu0 in "
+                             f"(0, 1] and length > 0, got {self}")
+        return {"tau_max": tau_max, "k_limit": k, "limit_margin": margin,
+                "sr_damping": np.array([damping]), "sr_mu0": np.array([mu0]),
+                "sr_length": np.array([length])}
+
+
+@dataclass(frozen=True)
+class PlantLimits:
+    """The robot's physical limits in the simulated plant (``simulate(..., limits=True)``).
+
+    ``saturation``: the actuators deliver at most their effort limits
+    (:func:`symse3.limits.effort_limits`), whatever is commanded. ``stops``: every joint with
+    finite limits has a hard stop, a stiff one-sided spring-damper
+    (:func:`symse3.limits.stop_torque`) of time constant ``time_constant`` (s) and damping ratio
+    ``damping_ratio`` against the joint's diagonal inertia at the start
+    (:func:`symse3.limits.stop_parameters`). docs/simulator.md#limits says why this model.
+    """
+
+    saturation: bool = True
+    stops: bool = True
+    time_constant: float = STOP_TIME_CONSTANT
+    damping_ratio: float = 1.0
+
+    def vectors(self, robot, q0) -> dict[str, np.ndarray]:
+        """``effort``, ``stop_stiffness``, ``stop_damping`` (n each) of the parameter vector."""
+        n = robot.nq
+        effort = effort_limits(robot) if self.saturation else np.full(n, np.inf)
+        k, d = np.zeros(n), np.zeros(n)
+        if self.stops:
+            k, d = stop_parameters(robot, q0, check_real(self.time_constant,
+                                                                "time_constant"),
+                                          check_real(self.damping_ratio, "damping_ratio"))
+        return {"effort": effort, "stop_stiffness": k, "stop_damping": d}
+
+
+#: No limits in the plant: unbounded actuators, no stops (the paper's ideal world).
+NO_PLANT_LIMITS = PlantLimits(saturation=False, stops=False)

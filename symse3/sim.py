@@ -55,6 +55,7 @@ from symse3 import casteljau, codegen, control, ik, limits, se3, so3
 from symse3._dual import check_real
 from symse3.casteljau import Curve, SampledCurve
 from symse3.codegen import CFunction
+from symse3.limits import NO_PLANT_LIMITS, PlantLimits
 
 __all__ = ["CONTROLLERS", "PLANTS", "PlantLimits", "NO_PLANT_LIMITS", "controller_function",
            "HOLDS", "REFERENCE_MODES", "PAPER_Q0", "PAPER_INITIAL_ERROR", "Gains",
@@ -172,38 +173,6 @@ class Disturbances:
         out[0, base], out[1, base], out[2, base] = lag, rate, scale
         return out[0], out[1], out[2]
 
-
-@dataclass(frozen=True)
-class PlantLimits:
-    """The robot's physical limits in the simulated plant (``simulate(..., limits=True)``).
-
-    ``saturation``: the actuators deliver at most their effort limits
-    (:func:`symse3.limits.effort_limits`), whatever is commanded. ``stops``: every joint with
-    finite limits has a hard stop, a stiff one-sided spring-damper
-    (:func:`symse3.limits.stop_torque`) of time constant ``time_constant`` (s) and damping ratio
-    ``damping_ratio`` against the joint's diagonal inertia at the start
-    (:func:`symse3.limits.stop_parameters`). docs/simulator.md#limits says why this model.
-    """
-
-    saturation: bool = True
-    stops: bool = True
-    time_constant: float = limits.STOP_TIME_CONSTANT
-    damping_ratio: float = 1.0
-
-    def vectors(self, robot, q0) -> dict[str, np.ndarray]:
-        """``effort``, ``stop_stiffness``, ``stop_damping`` (n each) of the parameter vector."""
-        n = robot.nq
-        effort = limits.effort_limits(robot) if self.saturation else np.full(n, np.inf)
-        k, d = np.zeros(n), np.zeros(n)
-        if self.stops:
-            k, d = limits.stop_parameters(robot, q0, check_real(self.time_constant,
-                                                                "time_constant"),
-                                          check_real(self.damping_ratio, "damping_ratio"))
-        return {"effort": effort, "stop_stiffness": k, "stop_damping": d}
-
-
-#: No limits in the plant: unbounded actuators, no stops (the paper's ideal world).
-NO_PLANT_LIMITS = PlantLimits(saturation=False, stops=False)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -568,5 +568,6 @@ def test_robot_controller_functions_and_their_generated_c():
         jargs = [q, dq, q + 0.01, dq + 0.1, rng.normal(size=9), rng.uniform(0, 50, 9),
                  rng.uniform(0, 5, 9), lim["tau_max"]]
         a, b = np.array(fns[2](*jargs)), np.array(lib[fns[2].name()](*jargs))
-        assert np.array_equal(a[0], np.clip(a[1], -lim["tau_max"][:, None], lim["tau_max"][:, None]))
+        tmax = lim["tau_max"][:, None]
+        assert np.array_equal(a[0], np.clip(a[1], -tmax, tmax))
         assert np.abs(a - b).max() <= 1e-12 * (1 + np.abs(a).max())

@@ -66,7 +66,8 @@ def test_massless_rotated_links_are_folded_into_multi_joint_bodies(tmp_path):
     links = []
     for i in range(1, 8):
         inertial = "" if i in (1, 2, 5) else (
-            f'<inertial><origin xyz="0.05 0.01 0.02" rpy="0.1 0.2 0.3"/><mass value="{3 - 0.3 * i}"/>'
+            '<inertial><origin xyz="0.05 0.01 0.02" rpy="0.1 0.2 0.3"/>'
+            f'<mass value="{3 - 0.3 * i}"/>'
             '<inertia ixx="0.02" ixy="0.001" ixz="0" iyy="0.03" iyz="0.002" izz="0.025"/>'
             "</inertial>")
         kind = "prismatic" if i == 2 else "revolute"

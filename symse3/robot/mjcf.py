@@ -47,6 +47,12 @@ def _frame(g: np.ndarray) -> str:
 
 
 
+def _defect(m, eig) -> str:
+    if m <= 0:
+        return "no mass"
+    return "singular" if eig.min() <= 0 else "violates the triangle inequality"
+
+
 def _inertial(joint) -> str:
     """The body's mass, COM and rotational inertia about the COM (joint frame), checked."""
     m, c = joint.mass, np.asarray(joint.com, dtype=float)
@@ -59,8 +65,7 @@ def _inertial(joint) -> str:
         raise ValueError(
             f"{joint.name}: MuJoCo needs a rigid body's mass and inertia on every moving body; "
             f"this one has mass {m} and principal moments {eig.round(12).tolist()} "
-            f"({'no mass' if m <= 0 else 'singular' if eig.min() <= 0 else 'violates the triangle inequality'}); "
-            "correct the model (docs/robot.md)")
+            f"({_defect(m, eig)}); correct the model (docs/robot.md)")
     full = (I_com[0, 0], I_com[1, 1], I_com[2, 2], I_com[0, 1], I_com[0, 2], I_com[1, 2])
     return f'<inertial pos="{_f(c)}" mass="{_f(m)}" fullinertia="{_f(full)}"/>'
 
