@@ -120,14 +120,19 @@ def _limit_figure(runs, out: Path) -> list[Path]:
                     fontsize=7)
     inset.tick_params(labelsize=7)
     axes[2].set_ylabel("end-effector translation error [mm]")
-    axes[3].set_ylabel("end-effector rotation error [deg]")
-    axes[3].set_xlabel("t [s]")
+    return _finish(fig, axes, "Drift case, stiff gains: joint limits and effort limits, ours "
+                   "(solid) and MuJoCo (dashed)", out, STEM)
+
+
+def _finish(fig, axes, title, out, stem) -> list[Path]:
+    """The last row: rotation error against time; grids, title, saved."""
+    axes[-1].set_ylabel("end-effector rotation error [deg]")
+    axes[-1].set_xlabel("t [s]")
     for ax in axes:
         ax.grid(alpha=0.3)
-    fig.suptitle("Drift case, stiff gains: joint limits and effort limits, ours (solid) and "
-                 "MuJoCo (dashed)", fontsize=11)
+    fig.suptitle(title, fontsize=11)
     fig.tight_layout()
-    return save(fig, out, STEM)
+    return save(fig, out, stem)
 
 
 def _singular_figure(runs, out: Path) -> list[Path]:
@@ -144,14 +149,8 @@ def _singular_figure(runs, out: Path) -> list[Path]:
     axes[0].set_ylabel("joint 5 [deg]")
     axes[0].legend(fontsize=8)
     axes[1].set_ylabel("max_i |tau_i| / tau_max,i\n(dotted: unclipped)")
-    axes[2].set_ylabel("end-effector rotation error [deg]")
-    axes[2].set_xlabel("t [s]")
-    for ax in axes:
-        ax.grid(alpha=0.3)
-    fig.suptitle("Through the wrist singularity (q5 = 0, arm L-shaped): damped vs undamped "
-                 "pseudoinverse", fontsize=11)
-    fig.tight_layout()
-    return save(fig, out, f"{STEM}_singular")
+    return _finish(fig, axes, "Through the wrist singularity (q5 = 0, arm L-shaped): damped vs "
+                   "undamped pseudoinverse", out, f"{STEM}_singular")
 
 
 def _rows(runs, singular) -> list[dict]:

@@ -10,7 +10,8 @@ odometry drift is the closed form of our drift state, ``d(t) = r t + s (q(t) - q
 RK4 integrates ``d' = r + s dq`` with the same weights as ``q' = dq``).
 
 The loop over the steps is Python by necessity (MuJoCo's step is the plant), one C call of the
-controller and one ``mj_step`` per step: about 30 us per step, 0.2 s for the paper's 6 s.
+controller and one ``mj_step`` per step: about 40 + 130 us per step on the 2-core machine, 1-2 s
+for the paper's 6 s.
 Needs ``pip install symse3[mujoco]``.
 """
 
@@ -70,8 +71,13 @@ def run(robot, controller, weighting, x0, refs, p, steps, plant_limits, compiled
     data = mujoco.MjData(m)
     lagged = np.flatnonzero(lag > 0)
     act_index = m.actuator_actadr[lagged]
-    ctrl = (_compiled_controller(robot, controller, weighting) if compiled
-            else sim.controller_function(robot, controller, weighting))
+    if compiled:
+        ctrl = _compiled_controller(robot, controller, weighting)
+    else:  # CasADi's virtual machine; a one-output Function returns its DM, not a list
+        f = sim.controller_function(robot, controller, weighting)
+
+        def ctrl(*args):
+            return [np.array(f(*args))]
     data.qpos[:], data.qvel[:] = x0[:n], x0[n:2 * n]
     data.act[act_index] = x0[2 * n + lagged]
     X = np.zeros((4 * n, steps + 1))

@@ -1,5 +1,7 @@
-"""Smoke test of Figures 9-10 and the control study (quick mode: 1 s runs in CasADi's virtual
-machine): the files are written, and their key numbers have the properties the figures claim."""
+"""Smoke test of Figures 9-10, the control study and the limits study (quick mode: 1 s runs in
+CasADi's virtual machine): the files are written, and their key numbers have the properties the
+figures claim (the full-length limit results are measured in tests/test_limits.py and
+tests/test_mujoco.py)."""
 
 from __future__ import annotations
 
@@ -14,7 +16,7 @@ from figures import run
 @pytest.fixture(scope="module")
 def outputs(tmp_path_factory):
     out = tmp_path_factory.mktemp("figures_control")
-    names = ("fig09_workspace_feedback", "fig10_ff_pd", "study_control")
+    names = ("fig09_workspace_feedback", "fig10_ff_pd", "study_control", "study_limits")
     return {name: run(name, out, quick=True, quiet=True) for name in names}
 
 
@@ -75,3 +77,16 @@ def test_study_drift_degrades_the_joint_controller_only(outputs):
         assert 0 < float(r["sim_wall_s"]) <= float(r["run_wall_s"]) < 10
         assert float(r["peak_arm_torque_minus_gravity_Nm"]) > 0
     assert _numbers(outputs["study_control"])["study_control: runs"] == len(rows)
+
+
+def test_study_limits_saturates_and_agrees_with_mujoco(outputs):
+    """Quick mode (the first second: the stiff gains' recovery, before the wrist reaches its
+    limit): the limit handling clips the command to the effort limits, the ideal controller's
+    command exceeds them, and MuJoCo's closed loops equal ours."""
+    pytest.importorskip("mujoco")
+    n = {k.removeprefix("study_limits: "): v for k, v in _numbers(outputs["study_limits"]).items()}
+    assert n["handled, symse3: peak |tau|/tau_max (commanded)"] == pytest.approx(1.0, abs=1e-12)
+    assert n["stops, symse3: peak |tau|/tau_max (commanded)"] > 2
+    for key in ("stops", "handled"):
+        assert n[f"{key}: end-effector pose, ours vs MuJoCo, max difference [m, rad]"] < 1e-9
+    assert n["damped, symse3: peak |tau|/tau_max (commanded)"] < 1
