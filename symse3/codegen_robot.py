@@ -6,10 +6,13 @@ but libm) with, for the shipped mobile manipulator or any serial-chain URDF:
 ========================================  =====================================================
 ``<robot>_ws_dynamic_<weighting>``        workspace controller, dynamic pull-back (Prop. 3,
                                           eqs. 18-21): (q, dq, g_r, X_r, dX_r, K1, K2, KD, w,
-                                          k_null, d_null, q_nominal) -> (tau, f_ff, f_pd, phi)
+                                          k_null, d_null, q_nominal, tau_max, k_limit,
+                                          limit_margin, sr_damping, sr_mu0, sr_length) -> (tau,
+                                          f_ff, f_pd, phi, tau_unclipped, mu)
 ``<robot>_ws_pinv_<weighting>``           the same with the pseudoinverse pull-back (eqs. 20-21)
 ``<robot>_joint_ctrl``                    joint-space controller (eq. 22 + PD):
-                                          (q, dq, q_r, dq_r, ddq_r, Kp, Kd) -> tau
+                                          (q, dq, q_r, dq_r, ddq_r, Kp, Kd, tau_max) -> (tau,
+                                          tau_unclipped)
 ``<robot>_forward_dynamics``              ABA: (q, dq, tau) -> ddq
 ``<robot>_inverse_dynamics``              RNEA: (q, dq, ddq) -> tau
 ``<robot>_fk``, ``_jacobian``,            forward kinematics (4x4, column-major), body
@@ -17,7 +20,8 @@ but libm) with, for the shipped mobile manipulator or any serial-chain URDF:
 ``<robot>_sim_<controller>_<w>_zoh``      one simulator step (symse3.sim.step_function) for each
                                           controller: (x, ref, p) -> (x_next, y)
 ``<robot>_sim_parameters``, ``_state``,   assemble the packed p, x, ref of the step from named
-``_reference``                            parts (symse3.sim.packing_functions)
+``_reference``, ``_limits``               parts, and the default limit parts of p
+                                          (symse3.sim.packing_functions)
 ``se3_exp``                               the SE(3) exponential (6-vector -> 4x4), for building
                                           references
 ========================================  =====================================================
