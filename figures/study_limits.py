@@ -179,7 +179,7 @@ def _key_numbers(runs, rows) -> dict:
     for (key, plant), r in table.items():
         label = f"{key}, {plant}"
         out[f"{label}: joint 5 max [deg]"] = r["joint5_max_deg"]
-        out[f"{label}: peak |tau|/tau_max (commanded)"] = r["peak_torque_ratio"]
+        out[f"{label}: peak torque / effort limit (commanded)"] = r["peak_torque_ratio"]
         out[f"{label}: max rotation error after 1 s [deg]"] = r["max_rotation_after_1s_deg"]
     for key in cases.LIMIT_CASES:
         if (key, "mujoco") in runs:

@@ -85,8 +85,9 @@ def test_study_limits_saturates_and_agrees_with_mujoco(outputs):
     command exceeds them, and MuJoCo's closed loops equal ours."""
     pytest.importorskip("mujoco")
     n = {k.removeprefix("study_limits: "): v for k, v in _numbers(outputs["study_limits"]).items()}
-    assert n["handled, symse3: peak |tau|/tau_max (commanded)"] == pytest.approx(1.0, abs=1e-12)
-    assert n["stops, symse3: peak |tau|/tau_max (commanded)"] > 2
+    peak = "symse3: peak torque / effort limit (commanded)"
+    assert n[f"handled, {peak}"] == pytest.approx(1.0, abs=1e-12)
+    assert n[f"stops, {peak}"] > 2
     for key in ("stops", "handled"):
         assert n[f"{key}: end-effector pose, ours vs MuJoCo, max difference [m, rad]"] < 1e-9
-    assert n["damped, symse3: peak |tau|/tau_max (commanded)"] < 1
+    assert n[f"damped, {peak}"] < 1
