@@ -32,8 +32,9 @@ import functools
 import casadi as ca
 import numpy as np
 
-from symse3 import se3, so3
+from symse3 import ik, limits, se3, so3
 from symse3._dual import SYMBOLIC, check_numeric, dual, is_symbolic, to_numpy
+from symse3.limits import Limits
 
 __all__ = ["check_gains", "group_error", "transported_reference", "velocity_error",
            "error_function", "phi_gradient", "workspace_feedforward", "workspace_feedback",
@@ -41,7 +42,8 @@ __all__ = ["check_gains", "group_error", "transported_reference", "velocity_erro
            "weighted_pseudoinverse", "null_space_projector", "pullback_pseudoinverse",
            "pullback_dynamic", "null_space_term", "joint_weights", "workspace_torque_expressions",
            "workspace_controller", "workspace_torque", "joint_torque_expression",
-           "joint_controller", "joint_torque", "WORKSPACE_INPUTS", "JOINT_INPUTS"]
+           "joint_controller", "joint_torque", "Limits", "WORKSPACE_INPUTS", "WORKSPACE_OUTPUTS",
+           "JOINT_INPUTS"]
 
 #: Relative tolerance on the symmetry of numeric gain matrices.
 SYMMETRY_TOL = 1e-12
@@ -557,15 +559,25 @@ def _pinv(J, W):
     return _spd_solve(J @ Y, Y.T).T
 
 
-def _pullback_pinv(J, f, M, h, null, W):
-    ddq = _pinv(J, W) @ f
+def _damped_pinv(J, W, damping, mu0, length):
+    """(J^#, mu, lambda^2): ``W^-1 J^T (J W^-1 J^T + lambda^2 C)^-1`` with the IK's damping rule
+    (:func:`symse3.ik.singularity_damping`); exactly :func:`_pinv` where ``mu >= mu0``."""
+    Y = _weighted_inverse_times(W, J.T)
+    A = J @ Y
+    mu, lam2, C = ik.singularity_damping(A, length, damping, mu0)
+    return _spd_solve(A + lam2 * C, Y.T).T, mu, lam2
+
+
+def _pullback_pinv(J, f, M, h, null, W, Jp=None):
+    Jp = _pinv(J, W) if Jp is None else Jp
+    ddq = Jp @ f
     if null is not None:
-        ddq = ddq + null - _pinv(J, W) @ (J @ null)
+        ddq = ddq + null - Jp @ (J @ null)
     return ddq if M is None else M @ ddq + h
 
 
-def _pullback_dynamic(J, Jdot_dq, X, f, M, h, null, W):
-    Jp = _pinv(J, W)
+def _pullback_dynamic(J, Jdot_dq, X, f, M, h, null, W, Jp=None):
+    Jp = _pinv(J, W) if Jp is None else Jp
     ddq = Jp @ (se3.coad(X) @ X + f - Jdot_dq)
     if null is not None:
         ddq = ddq + null - Jp @ (J @ null)
@@ -918,7 +930,9 @@ def joint_weights(M, w, weighting: str):
 
 def workspace_torque_expressions(robot, q, dq, g, X, gr, Xr, dXr, K1, K2, KD, w, k_null,
                                  d_null, q_nominal, pullback: str = "dynamic",
-                                 weighting: str = "inertia_diagonal") -> dict:
+                                 weighting: str = "inertia_diagonal", tau_max=None,
+                                 k_limit=None, limit_margin=None, sr_damping=None, sr_mu0=0.005,
+                                 sr_length=0.5) -> dict:
     """The workspace controller of Prop. 3 pulled back to the joints (eqs. 18-21), as SX.
 
     ``q, dq``: the joints as the robot measures them (encoders, odometry), used for the model
@@ -926,9 +940,14 @@ def workspace_torque_expressions(robot, q, dq, g, X, gr, Xr, dXr, K1, K2, KD, w,
     workspace (equal to fk(q), J(q) dq without measurement errors). f = f_FF + f_PD (eqs. 18,
     19) is pulled back by :func:`pullback_pseudoinverse` (``"pinv"``) or
     :func:`pullback_dynamic` (``"dynamic"``) with the null-space term
-    ``ddq_0 = -k_null (q - q_nominal) - d_null N dq`` (:func:`null_space_term` with
-    ``dq_ref = J^# J dq``: the damped velocity is the self-motion) and W from
-    :func:`joint_weights`. Returns {"tau", "f_ff", "f_pd", "phi"}.
+    ``ddq_0 = -k_null (q - q_nominal) - d_null N dq + joint-limit term`` (:func:`null_space_term`
+    with ``dq_ref = J^# J dq``: the damped velocity is the self-motion;
+    :func:`symse3.limits.joint_limit_term` with ``k_limit``, ``limit_margin``, if given) and W
+    from :func:`joint_weights`. ``sr_damping`` (with ``sr_mu0``, ``sr_length``): the damped
+    pseudoinverse of :func:`symse3.ik.singularity_damping` (None: undamped). ``tau_max``: the
+    torque is clipped to it (:func:`symse3.limits.saturate`; None: not clipped). Returns
+    {"tau", "tau_unclipped", "f_ff", "f_pd", "phi", "mu"} (mu: the normalised manipulability of
+    the damping rule, or None without damping).
 
     Parameters
     ----------
@@ -945,12 +964,20 @@ def workspace_torque_expressions(robot, q, dq, g, X, gr, Xr, dXr, K1, K2, KD, w,
         Weight factors, null-space stiffness (1/s^2) and damping (1/s), posture.
     pullback : {"dynamic", "pinv"}
     weighting : {"inertia_diagonal", "constant", "inertia"}
+    tau_max : (n,) casadi.SX or array_like, optional
+        Effort limits the torque is clipped to (None: not clipped).
+    k_limit, limit_margin : (n,) casadi.SX or array_like, optional
+        Gain (1/s^2) and margin (rad or m) of the joint-limit term (None: no term).
+    sr_damping, sr_mu0, sr_length : optional
+        The singularity-robust damping of :func:`symse3.ik.singularity_damping` (None:
+        undamped).
 
     Returns
     -------
     dict of str to casadi.SX
-        ``tau`` (n,) joint torques (N, N m); ``f_ff``, ``f_pd`` (6,) the wrenches of eqs. (18),
-        (19); ``phi`` (1,) the error function.
+        ``tau`` (n,) joint torques (N, N m), clipped; ``tau_unclipped`` (n,); ``f_ff``, ``f_pd``
+        (6,) the wrenches of eqs. (18), (19); ``phi`` (1,) the error function; ``mu`` the
+        normalised manipulability of the damping rule (None without damping).
 
     Raises
     ------
@@ -968,7 +995,7 @@ def workspace_torque_expressions(robot, q, dq, g, X, gr, Xr, dXr, K1, K2, KD, w,
     ...                                    Xr, dXr, np.eye(3), np.eye(3), np.eye(6), ca.SX.ones(9),
     ...                                    ca.SX.zeros(9), ca.SX.zeros(9), q)
     >>> sorted(out), out["tau"].shape
-    (['f_ff', 'f_pd', 'phi', 'tau'], (9, 1))
+    (['f_ff', 'f_pd', 'mu', 'phi', 'tau', 'tau_unclipped'], (9, 1))
     """
     if pullback not in PULLBACKS:
         raise ValueError(f"pullback: expected one of {PULLBACKS}, got {pullback!r}")
@@ -976,23 +1003,35 @@ def workspace_torque_expressions(robot, q, dq, g, X, gr, Xr, dXr, K1, K2, KD, w,
     M = robot.mass_matrix(q)
     h = robot.bias(q, dq)
     W = joint_weights(M, w, weighting)
-    Jp = _pinv(J, W)
+    mu = None
+    if sr_damping is None:
+        Jp = _pinv(J, W)
+    else:
+        Jp, mu, _ = _damped_pinv(J, W, sr_damping, sr_mu0, sr_length)
     self_motion = dq - Jp @ (J @ dq)
     null = -k_null * (q - q_nominal) - d_null * self_motion
+    if k_limit is not None:
+        null = null + limits.joint_limit_term(q, robot.lower, robot.upper, k_limit, limit_margin)
     f_ff = _feedforward(g, X, gr, Xr, dXr)
     f_pd = _feedback(g, X, gr, Xr, K1, K2, KD)
     f = f_ff + f_pd
     if pullback == "pinv":
-        tau = _pullback_pinv(J, f, M, h, null, W)
+        tau = _pullback_pinv(J, f, M, h, null, W, Jp)
     else:
-        tau = _pullback_dynamic(J, robot.jacobian_dot_times_qdot(q, dq), X, f, M, h, null, W)
-    return {"tau": tau, "f_ff": f_ff, "f_pd": f_pd,
-            "phi": _error_function.builder(g, gr, K1, K2)}
+        tau = _pullback_dynamic(J, robot.jacobian_dot_times_qdot(q, dq), X, f, M, h, null, W,
+                                Jp)
+    return {"tau": tau if tau_max is None else limits.saturate(tau, tau_max),
+            "tau_unclipped": tau, "f_ff": f_ff, "f_pd": f_pd,
+            "phi": _error_function.builder(g, gr, K1, K2), "mu": mu}
 
 
-#: Inputs of :func:`workspace_controller`, in order.
+#: Inputs of :func:`workspace_controller`, in order: the state, the reference, the gains of
+#: Prop. 3 and eq. (21), then the limit handling (:class:`Limits`).
 WORKSPACE_INPUTS = ("q", "dq", "g_r", "X_r", "dX_r", "K1", "K2", "KD", "w", "k_null", "d_null",
-                    "q_nominal")
+                    "q_nominal", "tau_max", "k_limit", "limit_margin", "sr_damping", "sr_mu0",
+                    "sr_length")
+#: Outputs of :func:`workspace_controller`, in order.
+WORKSPACE_OUTPUTS = ("tau", "f_ff", "f_pd", "phi", "tau_unclipped", "mu")
 
 
 @functools.cache
@@ -1000,12 +1039,16 @@ def workspace_controller(robot, pullback: str = "dynamic",
                          weighting: str = "inertia_diagonal") -> ca.Function:
     """The complete workspace controller step as ONE casadi.Function (Prop. 3, eqs. 18-21):
 
-    ``(q, dq, g_r, X_r, dX_r, K1, K2, KD, w, k_null, d_null, q_nominal) -> (tau, f_ff, f_pd,
-    phi)``. g = fk(q) and X = J(q) dq; g_r (4x4), X_r, dX_r the reference pose, body twist and
-    its derivative; K1, K2 (3x3), KD (6x6) the gains of eqs. (17), (19) (not checked here: use
+    ``(q, dq, g_r, X_r, dX_r, K1, K2, KD, w, k_null, d_null, q_nominal, tau_max, k_limit,
+    limit_margin, sr_damping, sr_mu0, sr_length) -> (tau, f_ff, f_pd, phi, tau_unclipped, mu)``.
+    g = fk(q) and X = J(q) dq; g_r (4x4), X_r, dX_r the reference pose, body twist and its
+    derivative; K1, K2 (3x3), KD (6x6) the gains of eqs. (17), (19) (not checked here: use
     :func:`check_gains`); w (n) the weight factors (:func:`joint_weights`), k_null, d_null (n)
-    the null-space stiffness (1/s^2) and damping (1/s), q_nominal (n) the posture. Generates to
-    C with symse3.codegen (``symse3 codegen``). Named ``<robot>_ws_<pullback>_<weighting>``.
+    the null-space stiffness (1/s^2) and damping (1/s), q_nominal (n) the posture; then the limit
+    handling of :class:`Limits` (``Limits().vectors(robot)``): tau (n) is clipped to tau_max
+    (inf: not clipped), the joint-limit term of eq. (21) acts in the null space, the
+    pseudoinverse is damped near singularities (sr_damping = 0: undamped). Generates to C with
+    symse3.codegen (``symse3 codegen``). Named ``<robot>_ws_<pullback>_<weighting>``.
 
     Parameters
     ----------
@@ -1018,7 +1061,8 @@ def workspace_controller(robot, pullback: str = "dynamic",
     Returns
     -------
     casadi.Function
-        Inputs :data:`WORKSPACE_INPUTS`; outputs ``tau`` (n,), ``f_ff``, ``f_pd`` (6,), ``phi``.
+        Inputs :data:`WORKSPACE_INPUTS`; outputs :data:`WORKSPACE_OUTPUTS`: ``tau`` (n,),
+        ``f_ff``, ``f_pd`` (6,), ``phi``, ``tau_unclipped`` (n,), ``mu``.
 
     Raises
     ------
@@ -1030,20 +1074,22 @@ def workspace_controller(robot, pullback: str = "dynamic",
     >>> from symse3.robot import mobile_manipulator
     >>> f = workspace_controller(mobile_manipulator())
     >>> f.name(), f.name_out()
-    ('mobile_manipulator_ws_dynamic_inertia_diagonal', ['tau', 'f_ff', 'f_pd', 'phi'])
+    ('mobile_manipulator_ws_dynamic_inertia_diagonal', ['tau', 'f_ff', 'f_pd', 'phi', \
+'tau_unclipped', 'mu'])
     """
     n = robot.nq
-    q, dq = ca.SX.sym("q", n), ca.SX.sym("dq", n)
-    gr, Xr, dXr = ca.SX.sym("g_r", 4, 4), ca.SX.sym("X_r", 6), ca.SX.sym("dX_r", 6)
-    K1, K2, KD = ca.SX.sym("K1", 3, 3), ca.SX.sym("K2", 3, 3), ca.SX.sym("KD", 6, 6)
-    w, kn, dn, qn = (ca.SX.sym(s, n) for s in ("w", "k_null", "d_null", "q_nominal"))
-    out = workspace_torque_expressions(robot, q, dq, robot.fk(q), robot.jacobian(q) @ dq, gr, Xr,
-                                       dXr, K1, K2, KD, w, kn, dn, qn, pullback, weighting)
-    names = ("tau", "f_ff", "f_pd", "phi")
+    sizes = {"g_r": (4, 4), "X_r": (6, 1), "dX_r": (6, 1), "K1": (3, 3), "K2": (3, 3),
+             "KD": (6, 6), "sr_damping": (1, 1), "sr_mu0": (1, 1), "sr_length": (1, 1)}
+    syms = {name: ca.SX.sym(name, *sizes.get(name, (n, 1))) for name in WORKSPACE_INPUTS}
+    q, dq = syms["q"], syms["dq"]
+    out = workspace_torque_expressions(
+        robot, q, dq, robot.fk(q), robot.jacobian(q) @ dq,
+        *[syms[k] for k in WORKSPACE_INPUTS[2:12]], pullback, weighting,
+        **{k: syms[k] for k in WORKSPACE_INPUTS[12:]})
     return ca.Function(f"{robot.name}_ws_{pullback}_{weighting}",
-                       [q, dq, gr, Xr, dXr, K1, K2, KD, w, kn, dn, qn],
-                       ca.cse([ca.SX(out[k]) for k in names]), list(WORKSPACE_INPUTS),
-                       list(names))
+                       [syms[k] for k in WORKSPACE_INPUTS],
+                       ca.cse([ca.SX(out[k]) for k in WORKSPACE_OUTPUTS]), list(WORKSPACE_INPUTS),
+                       list(WORKSPACE_OUTPUTS))
 
 
 def joint_torque_expression(robot, q, dq, q_r, dq_r, ddq_r, Kp, Kd):
@@ -1075,7 +1121,7 @@ def joint_torque_expression(robot, q, dq, q_r, dq_r, ddq_r, Kp, Kd):
     >>> import casadi as ca
     >>> from symse3.robot import mobile_manipulator
     >>> robot = mobile_manipulator()
-    >>> syms = [ca.SX.sym(s, 9) for s in JOINT_INPUTS]
+    >>> syms = [ca.SX.sym(s, 9) for s in JOINT_INPUTS[:7]]  # without tau_max
     >>> joint_torque_expression(robot, *syms).shape
     (9, 1)
     """
@@ -1084,14 +1130,15 @@ def joint_torque_expression(robot, q, dq, q_r, dq_r, ddq_r, Kp, Kd):
 
 
 #: Inputs of :func:`joint_controller`, in order.
-JOINT_INPUTS = ("q", "dq", "q_r", "dq_r", "ddq_r", "Kp", "Kd")
+JOINT_INPUTS = ("q", "dq", "q_r", "dq_r", "ddq_r", "Kp", "Kd", "tau_max")
 
 
 @functools.cache
 def joint_controller(robot) -> ca.Function:
     """The joint-space controller (Section 5, eq. 22 plus PD) as one casadi.Function:
-    ``(q, dq, q_r, dq_r, ddq_r, Kp, Kd) -> tau`` (:func:`joint_torque_expression`); the
-    reference (q_r, dq_r, ddq_r) comes from the differential IK (symse3.ik, eq. 26).
+    ``(q, dq, q_r, dq_r, ddq_r, Kp, Kd, tau_max) -> (tau, tau_unclipped)``
+    (:func:`joint_torque_expression`, clipped to tau_max: inf for no clipping); the reference
+    (q_r, dq_r, ddq_r) comes from the differential IK (symse3.ik, eq. 26).
 
     Parameters
     ----------
@@ -1100,18 +1147,20 @@ def joint_controller(robot) -> ca.Function:
     Returns
     -------
     casadi.Function
-        Inputs :data:`JOINT_INPUTS` (each (n,)); output ``tau`` (n,).
+        Inputs :data:`JOINT_INPUTS` (each (n,)); outputs ``tau`` (n,), clipped, and
+        ``tau_unclipped`` (n,).
 
     Examples
     --------
     >>> from symse3.robot import mobile_manipulator
     >>> joint_controller(mobile_manipulator()).name_in()
-    ['q', 'dq', 'q_r', 'dq_r', 'ddq_r', 'Kp', 'Kd']
+    ['q', 'dq', 'q_r', 'dq_r', 'ddq_r', 'Kp', 'Kd', 'tau_max']
     """
     syms = [ca.SX.sym(s, robot.nq) for s in JOINT_INPUTS]
+    tau = ca.SX(joint_torque_expression(robot, *syms[:-1]))
     return ca.Function(f"{robot.name}_joint_ctrl", syms,
-                       [ca.cse(ca.SX(joint_torque_expression(robot, *syms)))],
-                       list(JOINT_INPUTS), ["tau"])
+                       ca.cse([limits.saturate(tau, syms[-1]), tau]),
+                       list(JOINT_INPUTS), ["tau", "tau_unclipped"])
 
 
 def _vector(x, n, name, positive=False, default=None):
@@ -1127,11 +1176,14 @@ def _vector(x, n, name, positive=False, default=None):
 
 def workspace_torque(robot, q, dq, gr, Xr, dXr, K1, K2, KD, w=None, k_null=0.0, d_null=0.0,
                      q_nominal=None, pullback: str = "dynamic",
-                     weighting: str = "inertia_diagonal") -> np.ndarray:
+                     weighting: str = "inertia_diagonal", limits: Limits | None = None,
+                     unclipped: bool = False) -> np.ndarray:
     """Numeric front door of :func:`workspace_controller`: the joint torque (n,) of the
     workspace controller (Prop. 3 pulled back by eqs. 20-21), gains checked
     (:func:`check_gains`). ``w`` defaults to ones, ``q_nominal`` to q; k_null, d_null scalars
-    or n-vectors.
+    or n-vectors; ``limits``: the limit handling (:class:`Limits`, default on;
+    ``Limits.off()``: the ideal controller); ``unclipped=True`` returns the torque before
+    saturation.
 
     Parameters
     ----------
@@ -1179,19 +1231,22 @@ def workspace_torque(robot, q, dq, gr, Xr, dXr, K1, K2, KD, w=None, k_null=0.0, 
     if pullback not in PULLBACKS or weighting not in WEIGHTINGS:
         raise ValueError(f"pullback, weighting: expected one of {PULLBACKS}, {WEIGHTINGS}, got "
                          f"{pullback!r}, {weighting!r}")
+    lim = (Limits() if limits is None else limits).vectors(robot)
     args = [q, dq, check_numeric(gr, "pose", "gr"), check_numeric(Xr, "vec6", "Xr"),
             check_numeric(dXr, "vec6", "dXr"), np.asarray(K1, float), np.asarray(K2, float),
             np.asarray(KD, float), _vector(w, n, "w", True, 1.0),
             _vector(k_null, n, "k_null"), _vector(d_null, n, "d_null"),
             _vector(q_nominal, n, "q_nominal", default=q) if q_nominal is not None else q]
-    tau = to_numpy(workspace_controller(robot, pullback, weighting)(*args)[0])
+    out = workspace_controller(robot, pullback, weighting)(*args, *lim.values())
+    tau = to_numpy(out[4 if unclipped else 0])
     if not np.all(np.isfinite(tau)):
         raise ValueError("workspace_torque: the result is not finite (J singular?)")
     return tau
 
 
-def joint_torque(robot, q, dq, q_r, dq_r, ddq_r, Kp, Kd) -> np.ndarray:
-    """Numeric front door of :func:`joint_controller` (eq. 22 plus PD): the torque (n,).
+def joint_torque(robot, q, dq, q_r, dq_r, ddq_r, Kp, Kd, tau_max=None) -> np.ndarray:
+    """Numeric front door of :func:`joint_controller` (eq. 22 plus PD): the torque (n,), clipped
+    to ``tau_max`` (default: the robot's effort limits; ``np.inf``: not clipped).
     Kp, Kd: scalars or n-vectors of non-negative gains.
 
     Parameters
@@ -1201,6 +1256,8 @@ def joint_torque(robot, q, dq, q_r, dq_r, ddq_r, Kp, Kd) -> np.ndarray:
         Measured joints and rates; the reference and its derivatives.
     Kp, Kd : float or (n,) array_like
         Non-negative PD gains.
+    tau_max : (n,) array_like, optional
+        Effort limits (default: ``robot.effort_limit``; ``np.inf``: not clipped).
 
     Returns
     -------
@@ -1226,4 +1283,5 @@ def joint_torque(robot, q, dq, q_r, dq_r, ddq_r, Kp, Kd) -> np.ndarray:
     gains = [_vector(K, n, name) for K, name in ((Kp, "Kp"), (Kd, "Kd"))]
     if any(np.any(k < 0) for k in gains):
         raise ValueError("Kp, Kd: expected non-negative gains")
-    return to_numpy(joint_controller(robot)(*vals, *gains))
+    tmax = Limits(tau_max=tau_max).vectors(robot)["tau_max"]
+    return to_numpy(joint_controller(robot)(*vals, *gains, tmax)[0])
