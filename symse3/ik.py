@@ -426,20 +426,24 @@ def weighted_pseudoinverse(J, w, length, damping, mu0):
     return Winv @ J.T @ Ainv, mu, lam2
 
 
-def singularity_damping(A0, length, damping, mu0):
+def singularity_damping(A0, length, damping, mu0, measured=None):
     """The damping rule of eq. (26)'s pseudoinverse (Nakamura-Hanafusa), SX expressions.
 
     ``A0 = J W^-1 J^T`` (6 x 6); returns ``(mu, lambda^2, C)``: the normalised manipulability
     ``mu = sqrt(det A) / (tr A / 6)^3`` of ``A = S A0 S``, ``S = diag(I, I/l)``, the damping
     ``lambda^2 = damping^2 (1 - (mu/mu0)^2) tr(A)/6`` for ``mu < mu0`` (else exactly 0), and
     ``C = diag(I, l^2 I)``, so that the damped inverse is ``W^-1 J^T (A0 + lambda^2 C)^-1``.
+    ``measured``: the 6 x 6 matrix whose normalised manipulability decides (default A0), e.g.
+    ``J J^T``, which unlike ``J W^-1 J^T`` does not depend on the weights (an inertia weighting
+    of a heavy base and a light wrist makes A0 anisotropic far from any singularity).
     Shared by the IK and the workspace controllers (symse3.control).
     """
     S = ca.diag(ca.vertcat(ca.SX.ones(3), ca.SX.ones(3) / length))
     An = _regularised(S @ A0 @ S)
-    _, det = _spd_inverse_det(An)
     mean = ca.trace(An) / 6
-    mu = ca.sqrt(det) / mean ** 3
+    Am = An if measured is None else _regularised(S @ measured @ S)
+    _, det = _spd_inverse_det(Am)
+    mu = ca.sqrt(det) / (ca.trace(Am) / 6) ** 3
     lam2 = damping ** 2 * ca.fmax(0, 1 - (mu / mu0) ** 2) * mean
     C = ca.diag(ca.vertcat(ca.SX.ones(3), length ** 2 * ca.SX.ones(3)))
     return mu, lam2, C

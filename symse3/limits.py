@@ -190,8 +190,9 @@ class Limits:
     :func:`symse3.limits.default_margins`): the joint-limit term of eq. (21) in the null space of
     the task (0 turns it off). ``damping``, ``mu0``, ``length``: the singularity-robust
     pseudoinverse (:func:`symse3.ik.singularity_damping`; ``damping = 0``: the undamped
-    inverse). Defaults: all on; the damping acts only where the normalised manipulability falls
-    below ``mu0`` = 0.005, below its smallest value on every reference of the study.
+    inverse). Defaults: all on; the damping acts only where the normalised manipulability of
+    ``J J^T`` falls below ``mu0`` = 0.005 (at least 0.157 on every reference of the study, 0.001
+    through the wrist singularity; docs/control.md).
     """
 
     saturate: bool = True

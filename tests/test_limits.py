@@ -73,7 +73,8 @@ def _controller_args(robot, q, dq, rng):
 def test_damping_is_zero_away_from_singularities_and_the_formula_near_them(robot):
     """Default Limits vs the same without damping: equal bit for bit at configurations with
     mu >= mu0; at the wrist singularity the torque is W^-1 J^T (J W^-1 J^T + l^2 C)^-1 applied
-    as in the dynamic pull-back, with mu and l^2 recomputed in numpy from their definition."""
+    as in the dynamic pull-back, with mu (of J J^T) and l^2 recomputed in numpy from their
+    definition."""
     rng = np.random.default_rng(5)
     f = control.workspace_controller(robot, "dynamic", "inertia_diagonal")
     on = control.Limits(saturate=False, limit_gain=0.0)
@@ -91,7 +92,11 @@ def test_damping_is_zero_away_from_singularities_and_the_formula_near_them(robot
         S = np.diag([1, 1, 1, 2, 2, 2.0])  # l = 0.5 m
         An = S @ A0 @ S
         mean = np.trace(An) / 6
-        mu_np = np.sqrt(np.linalg.det(An + 1e-12 * mean * np.eye(6))) / (mean * (1 + 1e-12)) ** 3
+        # mu measured on J J^T (independent of the weights), the damping scaled by A0
+        Am = S @ J @ J.T @ S
+        mean_m = np.trace(Am) / 6
+        mu_np = (np.sqrt(np.linalg.det(Am + 1e-12 * mean_m * np.eye(6)))
+                 / (mean_m * (1 + 1e-12)) ** 3)
         assert mu == pytest.approx(mu_np, rel=1e-6, abs=1e-9)
         if mu >= on.mu0:
             assert np.array_equal(a, b)
@@ -175,7 +180,7 @@ def test_b_the_damped_controller_passes_the_wrist_singularity(robot, singular_ru
     effort = limits.effort_limits(robot)
     d, u, ideal = singular_runs["damped"], singular_runs["undamped"], singular_runs["ideal"]
     mu = np.array(_mu_along(robot, d.q))
-    assert mu.min() < 1e-3  # it does pass the singularity
+    assert mu.min() < 0.25 * control.Limits().mu0  # it does pass the singularity (deep in the band)
     assert np.all(np.abs(d.tau_unclipped) < effort)  # damped: never even saturates
     assert np.abs(d.tau_unclipped).max() < 50
     assert d.pose_error_angle.max() < 1e-3 and d.pose_error_translation[-1] < 1e-5
