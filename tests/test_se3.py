@@ -214,6 +214,14 @@ def test_exp_and_jexp_against_pinocchio(xi):
     np.testing.assert_allclose(se3.operator_to_pin(ours), pin.Jexp6(nu), atol=1e-8 + pin_error)
 
 
+def test_jlog_where_pinocchio_is_inexact_matches_the_series():
+    """Found by hypothesis: Pinocchio's Jlog6 is 9.8e-9 off the series at |omega| = 2^-9."""
+    xi = np.array([0.0, 0.0, 2.0 ** -9, 0.0, 0.0, 1.0])
+    series = np.linalg.inv(_jr_series(xi))
+    np.testing.assert_allclose(se3.right_jacobian_inv(xi), series, atol=1e-15)
+    assert np.abs(pin.Jlog6(pin.SE3(se3.exp(xi))) - se3.operator_to_pin(series)).max() > 5e-9
+
+
 @pytest.mark.parametrize("theta", [2.0 ** -8, 1.5e-4])
 def test_jexp_where_pinocchio_is_inexact_matches_the_series(theta):
     xi = np.array([0.0, 0.0, theta, 0.0, 0.0, 1.0])
@@ -228,8 +236,13 @@ def test_log_and_jlog_against_pinocchio(g):
     M = pin.SE3(g)
     if np.linalg.norm(xi[:3]) < np.pi - 1e-6:  # at pi the two logarithms may differ in sign
         np.testing.assert_allclose(se3.to_pin(xi), pin.log6(M).vector, atol=1e-11)
-        np.testing.assert_allclose(se3.operator_to_pin(se3.right_jacobian_inv(xi)), pin.Jlog6(M),
-                                   atol=1e-9)
+        # Pinocchio's Jlog6 is inexact at small angles too: 9.8e-9 off at omega = (0, 0, 2^-9),
+        # v = (0, 0, 1). Ours is held to the inverse of the series, and to Pinocchio within
+        # Pinocchio's own error.
+        ours, series = se3.right_jacobian_inv(xi), np.linalg.inv(_jr_series(xi))
+        np.testing.assert_allclose(ours, series, atol=1e-12)
+        pin_error = np.abs(pin.Jlog6(M) - se3.operator_to_pin(series)).max()
+        np.testing.assert_allclose(se3.operator_to_pin(ours), pin.Jlog6(M), atol=1e-9 + pin_error)
     else:  # Pinocchio's log is a logarithm too
         np.testing.assert_allclose(se3.exp(se3.from_pin(pin.log6(M).vector)), g, atol=1e-12)
 
