@@ -44,8 +44,10 @@ class NumericWarning(UserWarning):
 
 
 def _is_bad_number(x):
-    """1 if an entry of x is inf or NaN (a sum of |x| is finite only if every entry is)."""
-    return 1 - (ca.sum1(ca.fabs(ca.vec(x))) <= _DBL_MAX)
+    """1 if an entry of x is inf or NaN: their sum is then inf or NaN too (as in the Python
+    check, numbers that overflow the sum count as well; one absolute value per item, not one per
+    entry)."""
+    return 1 - (ca.fabs(ca.sum1(ca.vec(x))) <= _DBL_MAX)
 
 
 def _off(A, B, tol: float):
@@ -93,6 +95,7 @@ class FrontDoor:
         self._lock = threading.Lock()
         self._backend = None
         self._call1 = self._first_call1  # replaced by the backend's call1 once it is built
+        self._fast = self._first_fast  # replaced by the C one-item caller once it is built
 
     # -- the Function -----------------------------------------------------------------------
 
@@ -128,6 +131,18 @@ class FrontDoor:
                     self._backend = _compile(self.function)
         return self._backend
 
+    def _first_fast(self, *args):
+        """Build the C one-item caller (symse3.cfunction.BatchFunction.caller) and use it; where
+        there is none (no extension, or the virtual machine), the Python path."""
+        backend = self.backend()
+        make = getattr(backend, "caller", None)
+        caller = None
+        if make is not None:
+            ins = [(r, 0) if c == 1 else (r, c) for r, c in self.shapes]
+            caller = make(ins, [() if tail is None else tail for tail in self._tails] + [()])
+        self._fast = caller if caller is not None else _no_fast_path
+        return self._fast(*args)
+
     def _first_call1(self, flats):
         backend = self.backend()
         self._call1 = backend.call1
@@ -136,8 +151,14 @@ class FrontDoor:
     # -- a call -----------------------------------------------------------------------------
 
     def __call__(self, *args):
-        # one value per argument: the fast path of single calls (every operation counts: a
-        # call costs a few microseconds)
+        # one value per argument: the C caller does it all (about a microsecond)
+        res = self._fast(*args)
+        if res is not None:
+            if res[-1] != 0.0:  # the status (NaN counts as nonzero)
+                self._diagnose([(np.asarray(a, dtype=float), None) for a in args], (), [0],
+                               res[-1:])
+            return res[0] if self._one_output else res[:-1]
+        # without the C caller, or a batch, or input the checks will name: Python
         flats = []
         for i, x in enumerate(args):
             a = x if type(x) is np.ndarray and x.dtype == np.float64 else self._array(x, i)
@@ -255,6 +276,10 @@ class FrontDoor:
             else:
                 res.append(o.reshape(*shape, *tail))
         return res[0] if len(res) == 1 else tuple(res)
+
+
+def _no_fast_path(*args):
+    return None
 
 
 @functools.cache

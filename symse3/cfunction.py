@@ -7,7 +7,10 @@ handed to the generated code directly:
 * :class:`CFunction`: one call of a function, ``f(*inputs) -> [outputs]`` (column-major);
 * :class:`BatchFunction`: n evaluations in one call of the ``<f>_batch`` loop that
   ``symse3.codegen.build(..., batch=True)`` appends to the generated C (any n; an input of
-  stride 0 is shared by every item, which is how a single argument broadcasts against a batch).
+  stride 0 is shared by every item, which is how a single argument broadcasts against a batch);
+  its :meth:`BatchFunction.caller` is a one-item call from a small CPython extension
+  (``symse3/_fastcall.c``, compiled once per Python and numpy version): about a microsecond
+  where going through ctypes and numpy costs several.
 
 Both are safe to call from several threads at once: each thread gets its own work arrays (the
 generated code keeps no other state, docs/concurrency.md).
@@ -16,13 +19,21 @@ generated code keeps no other state, docs/concurrency.md).
 from __future__ import annotations
 
 import ctypes
+import functools
+import hashlib
+import importlib.machinery
+import importlib.util
+import subprocess
+import sys
+import sysconfig
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
 from symse3._threads import PerThread
 
-__all__ = ["CFunction", "BatchFunction", "batch_source"]
+__all__ = ["CFunction", "BatchFunction", "batch_source", "fastcall_module"]
 
 
 def _dense(function: ca.Function, what: str) -> None:
@@ -190,6 +201,18 @@ class BatchFunction:
             raise RuntimeError(f"{self.function.name()}: the generated code failed")
         return outs
 
+    def caller(self, inputs, outputs):
+        """A one-item call of the function from C (:func:`fastcall_module`), or None where the
+        extension cannot be built: ``caller(*arrays)`` returns a tuple of new outputs (a float
+        for ``()``), or None if an input is not of its one-value shape. ``inputs``: (rows, cols)
+        per input, cols = 0 for a vector (n,) or (n, 1) or a scalar (1, 0); ``outputs``: the
+        numpy shape of each output (row-major, as the function writes it)."""
+        module = fastcall_module()
+        if module is None:
+            return None
+        address = ctypes.cast(getattr(self._dll, self.function.name()), ctypes.c_void_p).value
+        return module.Caller(address, tuple(inputs), tuple(outputs), tuple(self._sizes))
+
     def evaluate(self, n: int, inputs, strides, outputs=None) -> list[np.ndarray]:
         """Outputs (n, nnz_j) of n items; ``outputs`` may be preallocated C-contiguous arrays of
         that size. Raises RuntimeError if the generated code reports a failure."""
@@ -207,3 +230,46 @@ class BatchFunction:
             raise RuntimeError(f"{self.function.name()}: the generated code failed at item "
                                f"{failed - 1}")
         return outputs
+
+
+_FASTCALL = Path(__file__).with_name("_fastcall.c")
+
+
+@functools.cache
+def fastcall_module():
+    """The extension ``symse3._fastcall`` (:meth:`BatchFunction.caller`), compiled from
+    ``_fastcall.c`` into the cache (keyed by the source, Python's and numpy's versions and the
+    compiler flags) on first use; None where it cannot be (no compiler or no Python headers):
+    the callers then use ctypes."""
+    from symse3 import _cache, codegen
+
+    try:
+        cc = codegen.find_compiler()
+    except codegen.CompilerNotFound:
+        return None
+    include = [sysconfig.get_paths()["include"], np.get_include()]
+    flags = [f for f in codegen.compile_flags(cc) if f != "-shared"] + ["-shared"]
+    key = _FASTCALL.read_bytes() + " ".join([sys.version, np.__version__, cc, *flags,
+                                             *include]).encode()
+    folder = _cache.cache_dir() / f"fastcall-{hashlib.sha256(key).hexdigest()[:16]}"
+    library = folder / ("_fastcall" + sysconfig.get_config_var("EXT_SUFFIX"))
+    if not library.exists() or _cache.damage(library):
+        folder.mkdir(parents=True, exist_ok=True)
+        staged = _cache.staging(library)
+        cmd = [cc, *flags, *[f"-I{d}" for d in include], str(_FASTCALL), "-o", str(staged)]
+        try:
+            if subprocess.run(cmd, capture_output=True, text=True).returncode != 0:
+                return None
+            _cache.write_atomic(_cache.stamp(library), _cache.digest(staged).encode())
+            staged.replace(library)
+        finally:
+            staged.unlink(missing_ok=True)
+    spec = importlib.util.spec_from_file_location(
+        "symse3._fastcall", library, loader=importlib.machinery.ExtensionFileLoader(
+            "symse3._fastcall", str(library)))
+    module = importlib.util.module_from_spec(spec)
+    try:
+        spec.loader.exec_module(module)
+    except ImportError:
+        return None
+    return module

@@ -46,6 +46,10 @@ __all__ = ["build", "batch", "generate", "CompiledLibrary", "CFunction", "BatchF
 
 CFLAGS = ["-O3", "-fPIC", "-shared"]
 NATIVE = "-march=native"
+#: Lets the compiler inline a library's exported functions into its own callers (the batch
+#: loops of symse3.cfunction): without it a shared library must assume they may be replaced at
+#: load time, and the SE(3) exp batch runs 2x slower. Used where the compiler accepts it.
+NO_INTERPOSITION = "-fno-semantic-interposition"
 
 
 class CompilerNotFound(RuntimeError):
@@ -88,10 +92,20 @@ def native_target(cc: str) -> str:
     return proc.stderr if proc.returncode == 0 else ""
 
 
+@functools.cache
+def _accepts(cc: str, flag: str) -> bool:
+    """Whether ``cc`` compiles a small function with ``flag``."""
+    probe = subprocess.run([cc, flag, "-O2", "-c", "-x", "c", "-", "-o", os.devnull],
+                           input="double f(double x) { return 2.0 * x; }\n", capture_output=True,
+                           text=True)
+    return probe.returncode == 0
+
+
 def compile_flags(cc: str, native: bool = True) -> list[str]:
-    """The flags :func:`build` compiles with: :data:`CFLAGS`, and ``-march=native`` if asked for
-    and ``cc`` has it."""
-    return [*CFLAGS, NATIVE] if native and native_target(cc) else list(CFLAGS)
+    """The flags :func:`build` compiles with: :data:`CFLAGS`, :data:`NO_INTERPOSITION` if ``cc``
+    has it, and ``-march=native`` if asked for and ``cc`` has it."""
+    flags = [*CFLAGS, NO_INTERPOSITION] if _accepts(cc, NO_INTERPOSITION) else list(CFLAGS)
+    return [*flags, NATIVE] if native and native_target(cc) else flags
 
 
 @dataclass

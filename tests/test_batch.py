@@ -211,3 +211,18 @@ def test_without_a_compiler_the_virtual_machine_gives_the_same_batches(tmp_path)
                          timeout=300)
     assert res.returncode == 0, res.stderr
     assert int(res.stdout.strip()) >= 1
+
+
+def test_single_calls_without_the_extension_give_the_same_bits(monkeypatch):
+    """The C one-item caller and the ctypes path (used where the extension cannot be built)
+    return the same numbers."""
+    from symse3 import _numeric
+
+    xi = _twists(3)
+    fast = [se3.exp(x) for x in xi] + [se3.log(se3.exp(x)) for x in xi]
+    for fun in (se3.exp, se3.log):
+        monkeypatch.setattr(fun.front_door, "_fast", _numeric._no_fast_path)
+    slow = [se3.exp(x) for x in xi] + [se3.log(se3.exp(x)) for x in xi]
+    assert all(np.array_equal(a, b) for a, b in zip(fast, slow, strict=True))
+    with pytest.raises(ValueError, match="finite"):
+        se3.exp([0, 0, np.inf, 0, 0, 0])

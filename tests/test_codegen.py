@@ -182,10 +182,27 @@ def test_compiler_without_march_native_still_builds(fresh_cache, monkeypatch, tm
                       f"exec {real} \"$@\"\n")
     script.chmod(script.stat().st_mode | stat.S_IEXEC)
     monkeypatch.setenv("CC", str(script))
-    assert codegen.compile_flags(str(script)) == codegen.CFLAGS
+    assert codegen.NATIVE not in codegen.compile_flags(str(script))
     lib = codegen.build([so3.exp.function()], "picky")
     assert np.allclose(lib[so3.exp.function().name()](ca.DM([0.0, 0.0, 1.0])).full(),
                        so3.exp([0.0, 0.0, 1.0]))
+
+
+def test_a_compiler_without_a_flag_gets_the_others(fresh_cache, monkeypatch, tmp_path):
+    """-fno-semantic-interposition (inlining in the batch loops) is used only where the compiler
+    accepts it; a compiler that refuses it still builds."""
+    real = codegen.find_compiler()
+    script = tmp_path / "old-cc"
+    script.write_text("#!/bin/sh\nfor a in \"$@\"; do [ \"$a\" = -fno-semantic-interposition ] "
+                      "&& { echo 'old-cc: unknown option' >&2; exit 1; }; done\n"
+                      f"exec {real} \"$@\"\n")
+    script.chmod(script.stat().st_mode | stat.S_IEXEC)
+    assert codegen.NO_INTERPOSITION in codegen.compile_flags(real)
+    assert codegen.NO_INTERPOSITION not in codegen.compile_flags(str(script))
+    monkeypatch.setenv("CC", str(script))
+    f = codegen.batch(so3.exp.function(), "old_cc")
+    (out,) = f.evaluate(1, [np.array([[0.0, 0.0, 1.0]])], [3])
+    assert np.allclose(out.reshape(3, 3).T, so3.exp([0.0, 0.0, 1.0]))
 
 
 def test_build_rejects_bad_arguments():
