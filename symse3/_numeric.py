@@ -51,16 +51,21 @@ def _is_bad_number(x):
 
 
 def _off(A, B, tol: float):
-    """1 if max |A - B| > tol."""
-    return ca.mmax(ca.fabs(ca.vec(A - B))) > tol
+    """1 if |A - B| > tol in the Frobenius norm: a superset of max |A - B| > tol (the Python
+    check's), without the jumps of a running maximum; the Python check decides the rest."""
+    return ca.sumsqr(A - B) > tol * tol
 
 
 def _is_bad_rotation(R, tol: float):
-    return ca.logic_or(_off(R.T @ R, ca.DM.eye(3), tol), ca.fabs(ca.det(R) - 1) > tol)
+    G = R.T @ R
+    gram = ca.vertcat(G[0, 0] - 1, G[1, 1] - 1, G[2, 2] - 1, G[0, 1], G[0, 2], G[1, 2])
+    return ca.logic_or(ca.sumsqr(gram) > tol * tol, ca.fabs(ca.det(R) - 1) > tol)
 
 
 def _is_out_of_domain(kind: str, x, tol: float):
-    """1 where ``symse3._dual.check_numeric`` rejects the (finite) value x of this kind."""
+    """1 where ``symse3._dual.check_numeric`` may reject the (finite) value x of this kind: at
+    least where it does (the checks in C are a branch-free superset; flagged items go through
+    the Python check)."""
     if kind == "rot":
         return _is_bad_rotation(x, tol)
     if kind == "pose":
@@ -70,7 +75,7 @@ def _is_out_of_domain(kind: str, x, tol: float):
         return ca.logic_or(_off(x[3, :], ca.DM.zeros(1, 4), tol),
                            _off(x[:3, :3], -x[:3, :3].T, tol))
     if kind in ("rotvec", "twist"):
-        return ca.norm_2(x[:3]) > MAX_ANGLE
+        return ca.sumsqr(x[:3]) > MAX_ANGLE * MAX_ANGLE
     return ca.SX(0)
 
 
