@@ -389,6 +389,9 @@ class CFunction:
         self._entry = getattr(self._dll, name)
         self._entry.restype = ctypes.c_int
         self._work = PerThread(self._allocate)
+        # shapes once: a call of a planner's step is tens of microseconds of C
+        self._in = [(function.size_in(i), function.numel_in(i)) for i in range(function.n_in())]
+        self._out = [function.size_out(i) for i in range(function.n_out())]
 
     def _allocate(self):
         """This thread's pointer arrays and integer and real work arrays."""
@@ -399,18 +402,20 @@ class CFunction:
 
     def __call__(self, *args) -> list[np.ndarray]:
         f = self.function
-        if len(args) != f.n_in():
+        if len(args) != len(self._in):
             raise TypeError(f"{f.name()}: expected {f.n_in()} inputs, got {len(args)}")
         arg, res, _, _, iw, w = self._work.get()
         ins = []
-        for i, a in enumerate(args):
+        for i, (a, (shape, numel)) in enumerate(zip(args, self._in, strict=True)):
             x = np.asarray(a, dtype=np.float64)
-            if x.size != f.numel_in(i):
-                raise ValueError(f"{f.name()}: input {f.name_in(i)} needs {f.numel_in(i)} "
-                                 f"numbers {f.size_in(i)}, got shape {x.shape}")
-            ins.append(np.asfortranarray(x.reshape(f.size_in(i), order="F")))
+            if x.size != numel:
+                raise ValueError(f"{f.name()}: input {f.name_in(i)} needs {numel} "
+                                 f"numbers {shape}, got shape {x.shape}")
+            if x.shape != shape:
+                x = x.reshape(shape, order="F")
+            ins.append(np.asfortranarray(x))  # no copy when it is column-major already
             arg[i] = ins[-1].ctypes.data
-        outs = [np.zeros(f.size_out(i), order="F") for i in range(f.n_out())]
+        outs = [np.zeros(shape, order="F") for shape in self._out]
         for i, o in enumerate(outs):
             res[i] = o.ctypes.data
         status = self._entry(arg, res, iw, w, 0)

@@ -1,0 +1,206 @@
+"""The derivative blocks of the robot motion problem (:mod:`ocp.robot`) for :mod:`ocp._stages`.
+
+Stage k has the state ``x = (q, dq, ddq)`` (3n) and the control ``u = j`` (the jerk, n); the
+dynamics are exact and linear (:func:`ocp.trajectory.polynomial` at s = h). Everything
+nonlinear is evaluated at points of an interval: the cost integrand at the Gauss-Legendre
+nodes, the torque at the check points. The joint state at local time s is linear in (x, u),
+``y = P(s) (x, u)``, so the derivatives with respect to (x, u) follow from those with respect
+to y: ``grad = P^T grad_y``, ``H = P^T H_y P``. Each point quantity is one small SX function of
+(x, u, s): the cost integrand (value and gradient; Hessian) and the inverse dynamics (value and
+Jacobian; the Hessian of ``lam^T tau``). They do not depend on N or on the boundary data, are
+generated to C once per robot (symse3.codegen, cached on disk) and mapped over all points of all
+stages: exact second derivatives at the cost of the generated code.
+"""
+
+from __future__ import annotations
+
+import functools
+import warnings
+
+import casadi as ca
+import numpy as np
+
+from ocp import _stages
+from ocp.spline import _pose12
+from ocp.trajectory import polynomial
+from symse3 import codegen, se3
+from symse3 import metric as _metric
+
+#: Torque check points per interval, as fractions of h (the next node closes the interval).
+CHECKS = (0.0, 0.5)
+#: Gauss-Legendre points of the cost quadrature per interval (exact to degree 5).
+QUADRATURE = 3
+
+
+def _point_state(n: int):
+    """Symbols x (3n), u (n), s and the joint state y = (q, dq, ddq)(s) with P = dy/d(x, u)."""
+    x, u, s = ca.SX.sym("x", 3 * n), ca.SX.sym("u", n), ca.SX.sym("s")
+    y = ca.vertcat(*polynomial(x, u, s, n))
+    return x, u, s, y, ca.jacobian(y, ca.vertcat(x, u))
+
+
+def _cost_functions(robot):
+    """``cost_point(x, u, s, w, eps, M, Minv) -> (c, grad)`` and ``cost_point_hessian -> H`` of
+    ``c = w (U^T M U + eps |ddq|^2)`` at local time s; M the 6x6 metric and Minv its inverse
+    (column-major), inputs: one function for every metric."""
+    n = robot.nq
+    x, u, s, y, P = _point_state(n)
+    w, eps, Mv, Minv_v = ca.SX.sym("w"), ca.SX.sym("eps"), ca.SX.sym("M", 36), ca.SX.sym("Mi", 36)
+    M, Minv = ca.reshape(Mv, 6, 6), ca.reshape(Minv_v, 6, 6)
+    q, dq, ddq = y[:n], y[n:2 * n], y[2 * n:]
+    Y = ca.SX.sym("y", 3 * n)
+    Jq = robot.function("jacobian")(Y[:n])
+    X = Jq @ Y[n:2 * n]
+    Xdot = Jq @ Y[2 * n:] + robot.function("jacobian_dot_times_qdot")(Y[:n], Y[n:2 * n])
+    # U = Xdot + nabla_X X (Prop. 1): nabla_X X = -M^-1 coad(X) M X, as ad(X) X = 0
+    U_of = ca.Function("U", [Y, Mv, Minv_v], [Xdot - Minv @ (se3.coad(X) @ (M @ X))])
+    mu = ca.SX.sym("mu", 6)
+    JU_of = ca.Function("JU", [Y, Mv, Minv_v], [ca.jacobian(U_of(Y, Mv, Minv_v), Y)])
+    HU_of = ca.Function("HU", [Y, Mv, Minv_v, mu],
+                        [ca.hessian(ca.dot(mu, U_of(Y, Mv, Minv_v)), Y)[0]])
+    U, JU = U_of(y, Mv, Minv_v), JU_of(y, Mv, Minv_v)
+    MU = M @ U
+    sel = ca.DM.zeros(3 * n, 3 * n)
+    sel[2 * n:, 2 * n:] = ca.DM.eye(n)
+    c = w * (U.T @ MU + eps * ca.sumsqr(ddq))
+    grad_y = w * (2 * JU.T @ MU + 2 * eps * (sel @ y))
+    H_y = w * (2 * JU.T @ M @ JU + HU_of(y, Mv, Minv_v, 2 * MU) + 2 * eps * sel)
+    name = f"{robot.name}_ocp_cost_point"
+    args, names = [x, u, s, w, eps, Mv, Minv_v], ["x", "u", "s", "w", "eps", "M", "Minv"]
+    return (ca.Function(name, args, [c, ca.densify(P.T @ grad_y)], names, ["c", "grad"]),
+            ca.Function(f"{name}_hessian", args, [ca.densify(P.T @ H_y @ P)], names, ["H"]))
+
+
+def _torque_functions(robot):
+    """``torque_point(x, u, s) -> (tau, tau_xu)``, ``torque_point_hessian(x, u, s, lam)`` and
+    ``torque_point_along(x, u, s) -> (tau, d tau/ds, d^2 tau/ds^2)``: the inverse dynamics
+    (eq. 22) at local time s, its derivatives, and the Hessian of ``lam^T tau``."""
+    n = robot.nq
+    x, u, s, y, P = _point_state(n)
+    Y, lam = ca.SX.sym("y", 3 * n), ca.SX.sym("lam", n)
+    tau_of = ca.Function("tau", [Y], [robot.function("inverse_dynamics")(Y[:n], Y[n:2 * n],
+                                                                         Y[2 * n:])])
+    H_of = ca.Function("H", [Y, lam], [ca.hessian(ca.dot(lam, tau_of(Y)), Y)[0]])
+    name = f"{robot.name}_ocp_torque_point"
+    J_of = ca.Function("J", [Y], [ca.jacobian(tau_of(Y), Y)])
+    tau = tau_of(y)
+    d1 = ca.jacobian(tau, s)
+    return (ca.Function(name, [x, u, s], [tau, ca.densify(J_of(y) @ P)], ["x", "u", "s"],
+                        ["tau", "tau_xu"]),
+            ca.Function(f"{name}_hessian", [x, u, s, lam], [ca.densify(P.T @ H_of(y, lam) @ P)],
+                        ["x", "u", "s", "lam"], ["H"]),
+            ca.Function(f"{name}_along", [x, u, s], [tau, d1, ca.jacobian(d1, s)],
+                        ["x", "u", "s"], ["tau", "dtau", "ddtau"]))
+
+
+@functools.cache
+def point_functions(robot) -> dict[str, ca.Function]:
+    """The per-point functions of the robot (module docstring), generated to C and loaded;
+    CasADi's virtual machine (same results, slower) when there is no C compiler."""
+    cost, cost_h = _cost_functions(robot)
+    torque, torque_h, along = _torque_functions(robot)
+    functions = {"cost": cost, "cost_hessian": cost_h, "torque": torque,
+                 "torque_hessian": torque_h, "torque_along": along}
+    try:
+        lib = codegen.build(list(functions.values()), f"{robot.name}_ocp_points")
+    except codegen.CompilerNotFound:
+        warnings.warn("no C compiler: the robot motion problem runs in CasADi's virtual "
+                      "machine (slower)", RuntimeWarning, stacklevel=2)
+        return functions
+    return {key: lib[f.name()] for key, f in functions.items()}
+
+
+def _bernstein(x, u, h, n):
+    """Interior Bernstein coefficients of q (cubic: b1, b2) and dq (quadratic: d1) on an
+    interval; with the node values they bound q and dq on the whole interval."""
+    q, dq, ddq = x[:n], x[n:2 * n], x[2 * n:]
+    return (q + h * dq / 3, q + 2 * h * dq / 3 + h**2 * ddq / 6, dq + h * ddq / 2)
+
+
+@functools.cache
+def _linear_functions(n: int, limits: bool) -> ca.Function:
+    """``(x, u, h) -> (f, f_xu, b, b_xu)``: the dynamics and the Bernstein bounds (linear)."""
+    x, u, h = ca.SX.sym("x", 3 * n), ca.SX.sym("u", n), ca.SX.sym("h")
+    xu = ca.vertcat(x, u)
+    f = ca.vertcat(*polynomial(x, u, h, n))
+    b = ca.vertcat(*_bernstein(x, u, h, n)) if limits else ca.SX(0, 1)
+    return ca.Function("robot_linear", [x, u, h], [f, ca.jacobian(f, xu), b, ca.jacobian(b, xu)])
+
+
+@functools.cache
+def _terminal_function(robot, limits: bool) -> ca.Function:
+    """``(x_N, (gf, Xf)) -> (c, 0)``: ``log(gf^-1 fk(q))``, ``J(q) dq - Xf`` (and the torque at
+    the last node with the limits)."""
+    n = robot.nq
+    xN, pt = ca.SX.sym("xN", 3 * n), ca.SX.sym("pt", 18)
+    q, dq, ddq = xN[:n], xN[n:2 * n], xN[2 * n:]
+    g, gf = robot.function("fk")(q), _pose12(pt[:12])
+    R = gf[:3, :3].T
+    error = se3.log(ca.vertcat(ca.horzcat(R @ g[:3, :3], R @ (g[:3, 3] - gf[:3, 3])),
+                               ca.DM([[0, 0, 0, 1]])))
+    c = [error, robot.function("jacobian")(q) @ dq - pt[12:]]
+    if limits:
+        c.append(robot.function("inverse_dynamics")(q, dq, ddq))
+    return ca.Function("robot_terminal", [xN, pt], [ca.vertcat(*c), ca.SX(0)])
+
+
+def layout(robot, N: int, limits: bool) -> _stages.Layout:
+    n = robot.nq
+    return _stages.Layout(N=N, nx=3 * n, nu=n, ng=(3 + len(CHECKS)) * n if limits else 0,
+                          nt=12 + (n if limits else 0), nps=2, npt=18)
+
+
+class RobotModel(_stages.Model):
+    """The stage blocks of the robot motion problem; stage parameters (h, eps), terminal
+    parameters (gf column-major R then p, Xf)."""
+
+    def __init__(self, robot, N: int, metric: _metric.Metric, limits: bool):
+        self.robot, self.limits = robot, limits
+        self.layout = layout(robot, N, limits)
+        self.M = np.asarray(metric.M, dtype=float).ravel(order="F")
+        self.Minv = np.linalg.inv(metric.M).ravel(order="F")
+        self.points = point_functions(robot)
+        L = self.layout
+        self._terminal, self._terminal_h = _stages.terminal_blocks(
+            _terminal_function(robot, limits), L.nx, L.npt, L.nt)
+
+    def _quadrature(self, h):
+        c, w = _stages.gauss_legendre(QUADRATURE)
+        return [(cj * h, wj * h) for cj, wj in zip(c, w, strict=True)]
+
+    def stage(self, x, u, p) -> dict:
+        N, n = self.layout.N, self.robot.nq
+        h, eps = p[0, :], p[1, :]
+        f, f_xu, b, b_xu = _linear_functions(n, self.limits).map(N)(x, u, h)
+        cost = self.points["cost"].map(N)
+        l, l_xu = 0, 0
+        for s, w in self._quadrature(h):
+            c, g = cost(x, u, s, w, eps, self.M, self.Minv)
+            l, l_xu = l + c, l_xu + g
+        out = {"l": l, "l_xu": l_xu, "f": f, "f_xu": f_xu, "c": ca.MX(0, N),
+               "c_xu": ca.MX(0, N * self.layout.nxu)}
+        if self.limits:
+            torque = self.points["torque"].map(N)
+            taus = [torque(x, u, s * h) for s in CHECKS]
+            out["c"] = ca.vertcat(b, *[t[0] for t in taus])
+            out["c_xu"] = ca.vertcat(b_xu, *[t[1] for t in taus])
+        return out
+
+    def stage_hessian(self, x, u, p, lam_f, lam_c, sigma):
+        N, n = self.layout.N, self.robot.nq
+        h, eps = p[0, :], p[1, :]
+        cost_h = self.points["cost_hessian"].map(N)
+        H = 0
+        for s, w in self._quadrature(h):
+            H += cost_h(x, u, s, w * sigma, eps, self.M, self.Minv)
+        if self.limits:
+            torque_h = self.points["torque_hessian"].map(N)
+            for i, s in enumerate(CHECKS):
+                H += torque_h(x, u, s * h, lam_c[3 * n + i * n:3 * n + (i + 1) * n, :])
+        return H
+
+    def terminal(self, x, p) -> dict:
+        return dict(zip(_stages.TERMINAL_BLOCKS, self._terminal(x, p), strict=True))
+
+    def terminal_hessian(self, x, p, lam, sigma):
+        return self._terminal_h(x, p, lam, sigma)

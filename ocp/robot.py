@@ -1,0 +1,360 @@
+"""The acceleration-cost motion of a robot: the paper's J (Section 3.1, eq. 8) of the end-effector
+curve, minimised over the joint trajectory subject to the joint limits.
+
+``solve_robot_motion(robot, q0, gf, T)`` finds the joint trajectory from the joint state
+``(q0, dq0)`` at t = 0 to the end-effector pose ``gf`` with body twist ``Xf`` at t = T that
+minimises
+
+    J_eps = int_0^T <nabla_gammadot gammadot, nabla_gammadot gammadot>_M dt
+            + eps int_0^T |ddq|^2 dt,          gamma(t) = fk(q(t))
+
+subject to the joint position, velocity and torque limits. The first term is the paper's J of
+the end-effector curve (for the chosen metric M: ``U = Xdot + nabla_X X``, Prop. 1, with
+``X = J(q) dq`` and ``Xdot = J(q) ddq + Jdot(q, dq) dq``). The second is a joint-space
+regularisation: the robot is redundant (9 joints for 6 end-effector coordinates on the mobile
+manipulator), so J alone leaves the self-motions free; ``eps`` (``regularization``, default
+1e-2, units of J per (rad/s^2)^2 s) picks the one with the least joint acceleration.
+
+Discretisation (:mod:`ocp.trajectory`): N intervals of equal length h = T / N with constant
+jerk on each (the states ``(q, dq, ddq)`` at the nodes, the jerks as controls, exact linear
+dynamics: q is a C^2 cubic spline). The cost is the 3-point Gauss-Legendre quadrature of each
+interval (exact for polynomials of degree 5). Limits:
+
+* position and velocity: q is cubic and dq quadratic on each interval, so they lie in the
+  convex hull of their Bernstein coefficients; bounding the coefficients (linear constraints)
+  bounds the continuous trajectory, not only its samples (conservative by O(h^2));
+* torque ``tau = M(q) ddq + C(q, dq) dq + g(q)`` (the symbolic inverse dynamics,
+  ``robot.function("inverse_dynamics")``) is bounded at the nodes and the interval midpoints;
+  after each solve the largest torque between these check points is located (Newton's method
+  on ``d tau / dt`` from fine samples) and the bounds of the check points around an excess are
+  tightened by it, until the continuous torque is within its limit everywhere (to 1e-9 N m).
+
+The NLP is stage-structured (:mod:`ocp._stages`), built once per (robot, N, metric, limits) and
+solved by IPOPT with exact Hessians; boundary data, T and eps are parameters.
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from ocp import _stages
+from ocp._robot_model import CHECKS, RobotModel, point_functions
+from ocp.cost import acceleration_cost
+from ocp.spline import SolveError, _as_metric, _check_N
+from ocp.trajectory import JointTrajectory
+from symse3 import casteljau, ik
+from symse3 import metric as _metric
+from symse3._dual import check_numeric, check_real
+from symse3._threads import PerThread
+
+__all__ = ["RobotMotion", "solve_robot_motion", "REGULARIZATION", "CHECKS"]
+
+#: Default weight eps of the joint-space regularisation ``eps int |ddq|^2 dt``.
+REGULARIZATION = 1e-2
+# Samples per half interval when locating the torque peaks between check points.
+_SAMPLES = 12
+# Refinement stops when no torque exceeds its limit by more than this (N m); at most _ROUNDS.
+_REFINE_TOL, _ROUNDS = 1e-9, 8
+
+_IPOPT = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": 1e-10,
+          "ipopt.constr_viol_tol": 1e-10, "ipopt.compl_inf_tol": 1e-10,
+          "ipopt.acceptable_tol": 1e-8, "ipopt.max_iter": 500, "ipopt.bound_relax_factor": 0.0,
+          "calc_lam_p": False, "calc_lam_x": False, "no_nlp_grad": True}
+_WARM = {"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
+         "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_slack_bound_push": 1e-9,
+         "ipopt.warm_start_mult_bound_push": 1e-9}
+
+
+@dataclass(frozen=True)
+class RobotMotion:
+    """The result of :func:`solve_robot_motion`.
+
+    ``times`` (N + 1,); ``q, dq, ddq, tau`` (N + 1, n): joints, rates, accelerations and the
+    inverse-dynamics torques at the grid nodes; ``jerk`` (N, n). ``J``: the paper's cost of the
+    end-effector curve (quadrature of each interval, independent of the solver's); ``cost``:
+    the NLP objective (J plus the regularisation, discrete). ``trajectory``: the continuous
+    :class:`~ocp.trajectory.JointTrajectory`, which is also the end-effector curve (``curve``).
+    ``margins``: the smallest distance of each joint to each limit along the continuous
+    trajectory, ``{"position", "velocity", "torque"}`` -> (n,) (negative: beyond the limit; +inf
+    for unbounded joints). ``stats``: IPOPT's ``status``, total ``iterations``, refinement
+    ``rounds``, ``wall_time`` and ``build_time`` (s), ``success``. ``regularization``: eps.
+    """
+
+    times: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+    tau: np.ndarray
+    jerk: np.ndarray
+    J: float
+    cost: float
+    trajectory: JointTrajectory
+    margins: dict
+    stats: dict = field(default_factory=dict)
+    regularization: float = REGULARIZATION
+
+    @property
+    def curve(self) -> JointTrajectory:
+        """The end-effector curve ``fk(q(t))`` (pose, twist, acceleration at any t)."""
+        return self.trajectory
+
+
+# ----------------------------------------------------------------------------- the NLP
+
+
+@dataclass
+class _Problem:
+    model: RobotModel
+    stage_nlp: _stages.StageNLP
+    options: dict
+    build_time: float = 0.0
+
+    def __post_init__(self):
+        # an IPOPT instance is not reentrant: one per thread (cold and warm-started)
+        nlp, opts = self.stage_nlp.nlp, {**self.options, **self.stage_nlp.derivatives}
+        self._cold = PerThread(lambda: ca.nlpsol("robot_motion", "ipopt", nlp, opts))
+        self._warm = PerThread(lambda: ca.nlpsol("robot_motion_warm", "ipopt", nlp,
+                                                 {**opts, **_WARM}))
+
+    def solver(self, warm: bool) -> ca.Function:
+        """This thread's IPOPT instance (the warm one starts from given multipliers)."""
+        return (self._warm if warm else self._cold).get()
+
+
+@functools.cache
+def _problem(robot, N: int, M_bytes: bytes, limits: bool, options: tuple = ()) -> _Problem:
+    t0 = time.perf_counter()
+    model = RobotModel(robot, N, _metric.Metric(np.frombuffer(M_bytes).reshape(6, 6)), limits)
+    problem = _Problem(model, _stages.nlp(model), {**_IPOPT, **dict(options)})
+    problem.solver(False)  # IPOPT's set-up is part of the build time
+    problem.build_time = time.perf_counter() - t0
+    return problem
+
+
+# ----------------------------------------------------------------------------- bounds
+
+
+def _bounds(robot, layout, q0, dq0, limits: bool, margin_hi, margin_lo):
+    """(lbx, ubx, lbg, ubg). ``margin_hi/lo`` (2N + 1, n): tightening of the torque bounds at
+    the check points (node k: row 2k, midpoint of interval k: row 2k + 1)."""
+    n, N = robot.nq, layout.N
+    lbx, ubx = np.full(layout.n_w, -np.inf), np.full(layout.n_w, np.inf)
+    xi = layout.x_index()
+    lbg, ubg = np.zeros(layout.n_g), np.zeros(layout.n_g)
+    if limits:
+        v = robot.velocity_limit
+        for k in range(1, N + 1):
+            lbx[xi[k, :n]], ubx[xi[k, :n]] = robot.lower, robot.upper
+            lbx[xi[k, n:2 * n]], ubx[xi[k, n:2 * n]] = -v, v
+        tmax = robot.effort_limit
+        rows = layout.path_rows()
+        lo = np.hstack([robot.lower, robot.lower, -v])
+        hi = np.hstack([robot.upper, robot.upper, v])
+        lbg[rows[:, :3 * n]], ubg[rows[:, :3 * n]] = lo, hi
+        for c in range(len(CHECKS)):
+            cols = rows[:, 3 * n + c * n:3 * n + (c + 1) * n]
+            lbg[cols] = -tmax + margin_lo[c::2][:N]
+            ubg[cols] = tmax - margin_hi[c::2][:N]
+        last = layout.terminal_rows()[12:]
+        lbg[last], ubg[last] = -tmax + margin_lo[-1], tmax - margin_hi[-1]
+    lbx[xi[0, :n]], ubx[xi[0, :n]] = q0, q0
+    lbx[xi[0, n:2 * n]], ubx[xi[0, n:2 * n]] = dq0, dq0
+    return lbx, ubx, lbg, ubg
+
+
+# ----------------------------------------------------------------------------- torque peaks
+
+
+def torque_peaks(traj: JointTrajectory, checks=CHECKS, samples: int = _SAMPLES):
+    """The largest and smallest torque of every joint between consecutive check points.
+
+    Returns ``(top, bottom)``, each (len(checks) N, n): the maximum / minimum of ``tau_i``
+    between check point c and c + 1 (the checks of all intervals in time order, then the last
+    node), located by sampling each span and polishing the best sample by three Newton steps
+    on ``d tau_i / dt = 0``, kept inside the span.
+    """
+    robot, n = traj.robot, traj.robot.nq
+    N, h = len(traj.times) - 1, np.diff(traj.times)
+    along = point_functions(robot)["torque_along"]
+    edges = np.append(np.asarray(checks, dtype=float), 1.0)
+    frac = (edges[:-1, None] + np.diff(edges)[:, None] * np.linspace(0, 1, samples + 1))
+    spans = len(checks) * N
+    k = np.repeat(np.arange(N), frac.size)                     # interval of every sample
+    s = (frac.ravel()[None, :] * h[:, None]).ravel()
+    x = np.hstack([traj.q, traj.dq, traj.ddq])
+    tau = np.array(along.map(k.size)(x[k].T, traj.jerk[k].T, s)[0]).T
+    tau, s = tau.reshape(spans, samples + 1, n), s.reshape(spans, samples + 1)
+    k, cols = k.reshape(spans, samples + 1)[:, 0], np.arange(n)
+    out = []
+    for sign in (1.0, -1.0):
+        best = np.argmax(sign * tau, axis=1)                   # (spans, n)
+        sampled = np.take_along_axis(tau, best[:, None, :], axis=1)[:, 0, :]
+        span = np.repeat(np.arange(spans), n)                  # one candidate per (span, joint)
+        joint = np.tile(cols, spans)
+        t = s[span, best.ravel()]
+        f = along.map(t.size)
+        args = (x[k[span]].T, traj.jerk[k[span]].T)
+        for _ in range(3):
+            _, d1, d2 = (np.array(a)[joint, np.arange(t.size)] for a in f(*args, t))
+            step = np.where(sign * d2 < 0, -d1 / np.where(d2 == 0, 1.0, d2), 0.0)
+            t = np.clip(t + step, s[span, 0], s[span, -1])
+        polished = np.array(f(*args, t)[0])[joint, np.arange(t.size)].reshape(spans, n)
+        out.append(sign * np.maximum(sign * polished, sign * sampled))
+    return out[0], out[1]
+
+
+def _margins(robot, traj: JointTrajectory, top, bottom, samples: int = 8) -> dict:
+    """Smallest distances to the limits along the continuous trajectory (module docstring)."""
+    t = np.unique(np.concatenate([np.linspace(a, b, samples + 1) for a, b in
+                                  zip(traj.times[:-1], traj.times[1:], strict=True)]))
+    q, dq, _ = traj.joints(t)
+    tau_max, tau_min = top.max(axis=0), bottom.min(axis=0)
+    return {"position": np.minimum(robot.upper - q.max(axis=0), q.min(axis=0) - robot.lower),
+            "velocity": robot.velocity_limit - np.abs(dq).max(axis=0),
+            "torque": np.minimum(robot.effort_limit - tau_max, tau_min + robot.effort_limit)}
+
+
+# ----------------------------------------------------------------------------- warm start
+
+
+def _initial_guess(robot, q0, dq0, gf, Xf, T, N):
+    """Node states and jerks from the De Casteljau cubic (double geodesic) to the goal, inverted
+    by the differential IK (:func:`symse3.ik.track`, eq. 26); the start held if the cubic is
+    undefined or the IK fails."""
+    times = np.linspace(0.0, T, N + 1)
+    g0, X0 = robot.fk(q0), robot.jacobian(q0) @ dq0
+    try:
+        curve = casteljau.cubic(g0, X0, gf, Xf, "double_geodesic", T)
+        res = ik.track(robot, curve, q0, T / N)
+        q, dq, ddq = res.q, res.dq, res.ddq
+    except ValueError:
+        q = np.repeat(q0[None], N + 1, axis=0)
+        dq, ddq = np.zeros_like(q), np.zeros_like(q)
+    q = np.clip(q, robot.lower, robot.upper)
+    q[0], dq[0] = q0, dq0
+    jerk = np.diff(ddq, axis=0) / (T / N)
+    return times, np.hstack([q, dq, ddq]), jerk
+
+
+# ----------------------------------------------------------------------------- solve
+
+
+def _check_inputs(robot, q0, gf, T, Xf, dq0, regularization):
+    if not all(hasattr(robot, a) for a in ("nq", "function", "effort_limit")):
+        raise ValueError(f"robot: expected a symse3.robot.Robot, got {type(robot).__name__}")
+    q0 = robot._check_numeric(q0, "q0")
+    dq0 = np.zeros(robot.nq) if dq0 is None else robot._check_numeric(dq0, "dq0")
+    gf = check_numeric(gf, "pose", "gf")
+    Xf = np.zeros(6) if Xf is None else check_numeric(Xf, "vec6", "Xf")[:, 0]
+    T = check_real(T, "T")
+    if T <= 0:
+        raise ValueError(f"T: expected a positive duration, got {T}")
+    eps = check_real(regularization, "regularization")
+    if eps <= 0:
+        raise ValueError(f"regularization: expected eps > 0 (the self-motions are otherwise "
+                         f"free), got {eps}")
+    return q0, dq0, gf, Xf, T, eps
+
+
+def solve_robot_motion(robot, q0, gf, T: float, *, N: int = 60, Xf=None, dq0=None, metric=None,
+                       limits: bool = True, regularization: float = REGULARIZATION,
+                       warm_start: RobotMotion | None = None,
+                       options: dict | None = None) -> RobotMotion:
+    """The joint trajectory whose end-effector curve minimises the paper's J (Section 3.1,
+    eq. 8, with the regularisation of the module docstring), from the joint state (q0, dq0) at
+    t = 0 to the end-effector pose gf with body twist Xf at t = T, within the joint limits.
+
+    ``robot``: a :class:`symse3.robot.Robot`; ``q0`` (n,) within the limits, ``dq0`` (n,)
+    (default rest); ``gf`` (4, 4), ``Xf`` (6,) body twist (omega, v) (default rest); ``N``
+    intervals; ``metric``: positive-definite (default ``double_geodesic(1, 1)``); ``limits``:
+    enforce the position, velocity and torque limits of the robot (``robot.lower``, ``upper``,
+    ``velocity_limit``, ``effort_limit``) along the continuous trajectory; ``regularization``:
+    eps > 0. ``warm_start``: a previous :class:`RobotMotion` on the same grid size (its torque
+    tightenings are reused). ``options``: extra nlpsol/IPOPT options.
+
+    Raises ValueError on bad input and :class:`ocp.SolveError` (with IPOPT's ``status``) when
+    IPOPT does not converge, e.g. for a task the limits make infeasible.
+    """
+    q0, dq0, gf, Xf, T, eps = _check_inputs(robot, q0, gf, T, Xf, dq0, regularization)
+    N = _check_N(N)
+    metric = _as_metric(metric)
+    if limits and (np.any(q0 < robot.lower) or np.any(q0 > robot.upper)
+                   or np.any(np.abs(dq0) > robot.velocity_limit)):
+        raise ValueError("q0, dq0: the initial joint state is outside the robot's limits")
+    if options is not None and not isinstance(options, dict):
+        raise ValueError(f"options: expected a dict of IPOPT options, got {options!r}")
+    M_bytes = np.ascontiguousarray(metric.M, dtype=float).tobytes()
+    cached = _problem.cache_info().currsize
+    prob = _problem(robot, N, M_bytes, bool(limits), tuple(sorted((options or {}).items())))
+    build_time = prob.build_time if _problem.cache_info().currsize > cached else 0.0
+    layout = prob.stage_nlp.layout
+    p = np.concatenate([np.tile([T / N, eps], N), gf[:3, :3].ravel(order="F"), gf[:3, 3], Xf])
+    n_checks = len(CHECKS) * N + 1
+    if warm_start is not None:
+        if not isinstance(warm_start, RobotMotion) or len(warm_start.times) != N + 1:
+            raise ValueError("warm_start: expected a RobotMotion with the same N")
+        x = np.hstack([warm_start.q, warm_start.dq, warm_start.ddq])
+        jerk = warm_start.jerk
+        hi, lo = warm_start.stats["margin_hi"].copy(), warm_start.stats["margin_lo"].copy()
+    else:
+        _, x, jerk = _initial_guess(robot, q0, dq0, gf, Xf, T, N)
+        hi, lo = np.zeros((n_checks, robot.nq)), np.zeros((n_checks, robot.nq))
+    w0, lam = layout.pack(x, jerk), None
+    times = np.linspace(0.0, T, N + 1)
+    iterations, wall, rounds = 0, 0.0, 0
+    for rounds in range(1, _ROUNDS + 1):  # noqa: B007 (rounds is reported)
+        lbx, ubx, lbg, ubg = _bounds(robot, layout, q0, dq0, limits, hi, lo)
+        solver = prob.solver(warm=lam is not None)
+        args = {"x0": w0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
+        if lam is not None:
+            args.update(lam_g0=lam[0], lam_x0=lam[1])
+        t0 = time.perf_counter()
+        sol = solver(**args)
+        wall += time.perf_counter() - t0
+        st = solver.stats()
+        iterations += int(st["iter_count"])
+        w0, lam = np.array(sol["x"]).ravel(), (np.array(sol["lam_g"]).ravel(),
+                                                np.array(sol["lam_x"]).ravel())
+        x, jerk = layout.unpack(w0)
+        traj = _trajectory(robot, times, x, jerk)
+        if not st["success"] or not limits:
+            break
+        top, bottom = torque_peaks(traj)
+        over_hi = top - robot.effort_limit
+        over_lo = -robot.effort_limit - bottom
+        if max(over_hi.max(), over_lo.max()) <= _REFINE_TOL:
+            break
+        for margin, over in ((hi, over_hi), (lo, over_lo)):
+            bump = np.maximum(over, 0.0) + np.where(over > 0, _REFINE_TOL, 0.0)
+            margin[:-1] += bump          # the check points that bracket each span
+            margin[1:] += bump
+    return _result(robot, metric, traj, sol, st, eps, limits, hi, lo,
+                   {"iterations": iterations, "rounds": rounds, "wall_time": wall,
+                    "build_time": build_time})
+
+
+def _trajectory(robot, times, x, jerk) -> JointTrajectory:
+    n = robot.nq
+    return JointTrajectory(robot, times, x[:, :n], x[:, n:2 * n], x[:, 2 * n:], jerk)
+
+
+def _result(robot, metric, traj, sol, st, eps, limits, hi, lo, stats) -> RobotMotion:
+    top, bottom = torque_peaks(traj)
+    margins = _margins(robot, traj, top, bottom)
+    J = acceleration_cost(traj, metric, n=6, knots=traj.times)
+    motion = RobotMotion(
+        times=traj.times, q=traj.q, dq=traj.dq, ddq=traj.ddq, tau=traj.torques(traj.times),
+        jerk=traj.jerk, J=J, cost=float(sol["f"]), trajectory=traj, margins=margins,
+        stats={"status": st["return_status"], "success": bool(st["success"]), **stats,
+               "margin_hi": hi, "margin_lo": lo},
+        regularization=eps)
+    if not st["success"]:
+        raise SolveError(f"IPOPT did not converge: {st['return_status']} after "
+                         f"{stats['iterations']} iterations", st["return_status"],
+                         stats["iterations"], motion)
+    return motion

@@ -1,0 +1,121 @@
+"""A joint trajectory of constant jerk per interval, and the end-effector curve it moves.
+
+On interval k, ``t = t_k + s`` with ``s`` in ``[0, h_k]``::
+
+    q(t)   = q_k + dq_k s + ddq_k s^2 / 2 + j_k s^3 / 6
+    dq(t)  = dq_k + ddq_k s + j_k s^2 / 2
+    ddq(t) = ddq_k + j_k s
+
+so q is C^2 (a cubic spline in each joint) when the node values are consistent, which the
+optimal control problems of :mod:`ocp.robot` impose as their (linear) dynamics. The end
+effector's pose, body twist and its derivative follow from the robot's symbolic kinematics
+(eq. 23 and Section 4.2): ``g = fk(q)``, ``X = J(q) dq``, ``Xdot = J(q) ddq + Jdot(q, dq) dq``.
+
+A :class:`JointTrajectory` is therefore also a curve on SE(3) in the sense of
+:func:`ocp.acceleration_cost` and of the simulator's reference tables (``t0``, ``T``,
+``evaluate``, ``pose``, ``twist``, ``acceleration``), and a joint reference (``joints``).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["JointTrajectory", "polynomial"]
+
+
+def polynomial(x, j, s, n: int):
+    """(q, dq, ddq) at local time s of an interval with start state ``x = (q, dq, ddq)`` (3n)
+    and jerk j (n); works on numbers and CasADi expressions alike."""
+    q, dq, ddq = x[:n], x[n:2 * n], x[2 * n:3 * n]
+    return (q + dq * s + ddq * s**2 / 2 + j * s**3 / 6, dq + ddq * s + j * s**2 / 2,
+            ddq + j * s)
+
+
+@functools.cache
+def _end_effector(robot) -> ca.Function:
+    """``(q, dq, ddq) -> (vec(g) column-major, X, Xdot)`` of the tip frame."""
+    n = robot.nq
+    q, dq, ddq = (ca.SX.sym(name, n) for name in ("q", "dq", "ddq"))
+    J = robot.function("jacobian")(q)
+    Xdot = J @ ddq + robot.function("jacobian_dot_times_qdot")(q, dq)
+    return ca.Function(f"{robot.name}_end_effector", [q, dq, ddq],
+                       [ca.vec(robot.function("fk")(q)), J @ dq, Xdot])
+
+
+class JointTrajectory:
+    """The joint trajectory through node states with constant jerk on each interval (module
+    docstring), and the end-effector curve it moves.
+
+    ``times`` (N + 1,) increasing; ``q, dq, ddq`` (N + 1, n) the node states; ``jerk`` (N, n).
+    Evaluation outside ``[t0, t0 + T]`` raises ValueError (the ends are clamped within 1e-9 T).
+    """
+
+    def __init__(self, robot, times, q, dq, ddq, jerk):
+        self.robot = robot
+        self.times = np.asarray(times, dtype=float)
+        self.q, self.dq, self.ddq = (np.asarray(a, dtype=float) for a in (q, dq, ddq))
+        self.jerk = np.asarray(jerk, dtype=float)
+        N = len(self.times) - 1
+        if N < 1 or np.any(np.diff(self.times) <= 0):
+            raise ValueError("times: expected at least two increasing times")
+        for name, a, rows in (("q", self.q, N + 1), ("dq", self.dq, N + 1),
+                              ("ddq", self.ddq, N + 1), ("jerk", self.jerk, N)):
+            if a.shape != (rows, robot.nq):
+                raise ValueError(f"{name}: expected shape {(rows, robot.nq)}, got {a.shape}")
+        self.t0 = float(self.times[0])
+        self.T = float(self.times[-1] - self.times[0])
+
+    def __repr__(self) -> str:
+        return (f"JointTrajectory({self.robot.name!r}, {len(self.times) - 1} intervals on "
+                f"[{self.t0:g}, {self.t0 + self.T:g}] s)")
+
+    def _locate(self, t):
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        tol = 1e-9 * max(self.T, 1.0)
+        if not np.all(np.isfinite(t)) or np.any(t < self.t0 - tol) or \
+                np.any(t > self.t0 + self.T + tol):
+            raise ValueError(f"t: expected times in [{self.t0}, {self.t0 + self.T}]")
+        t = np.clip(t, self.t0, self.t0 + self.T)
+        k = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.times) - 2)
+        return k, t - self.times[k]
+
+    def joints(self, t):
+        """``(q, dq, ddq)`` at the times t, each (len(t), n)."""
+        k, s = self._locate(t)
+        x = np.hstack([self.q[k], self.dq[k], self.ddq[k]]).T
+        return tuple(a.T for a in polynomial(x, self.jerk[k].T, s, self.robot.nq))
+
+    def torques(self, t) -> np.ndarray:
+        """Inverse dynamics ``tau = M(q) ddq + C(q, dq) dq + g(q)`` (eq. 22) along the
+        trajectory at the times t, (len(t), n)."""
+        q, dq, ddq = self.joints(t)
+        f = self.robot.function("inverse_dynamics").map(len(q))
+        return np.array(f(q.T, dq.T, ddq.T)).T
+
+    def evaluate(self, t):
+        """End-effector poses (m, 4, 4), body twists (m, 6) and their time derivatives (m, 6)
+        at the times t, in one evaluation."""
+        q, dq, ddq = self.joints(t)
+        m = len(q)
+        g, X, Xdot = _end_effector(self.robot).map(m)(q.T, dq.T, ddq.T)
+        poses = np.array(g).T.reshape(m, 4, 4).transpose(0, 2, 1)
+        return poses, np.array(X).T, np.array(Xdot).T
+
+    def _one(self, t, which: int):
+        out = self.evaluate(t)[which]
+        return out[0] if np.ndim(t) == 0 else out
+
+    def pose(self, t):
+        """End-effector pose(s) ``fk(q(t))``."""
+        return self._one(t, 0)
+
+    def twist(self, t):
+        """End-effector body twist(s) ``J(q) dq``, (omega, v)."""
+        return self._one(t, 1)
+
+    def acceleration(self, t):
+        """Time derivative of the body twist, ``J(q) ddq + Jdot(q, dq) dq``."""
+        return self._one(t, 2)
