@@ -94,13 +94,16 @@ def _torque_functions(robot):
 
 
 @functools.cache
-def point_functions(robot) -> dict[str, ca.Function]:
-    """The per-point functions of the robot (module docstring), generated to C and loaded;
-    CasADi's virtual machine (same results, slower) when there is no C compiler."""
+def point_functions(robot, compiled: bool = True) -> dict[str, ca.Function]:
+    """The per-point functions of the robot (module docstring), generated to C and loaded
+    (``compiled``; CasADi's virtual machine, same results, when there is no C compiler), or as
+    SX functions (to be generated with a larger function that calls them)."""
     cost, cost_h = _cost_functions(robot)
     torque, torque_h, along = _torque_functions(robot)
     functions = {"cost": cost, "cost_hessian": cost_h, "torque": torque,
                  "torque_hessian": torque_h, "torque_along": along}
+    if not compiled:
+        return functions
     try:
         lib = codegen.build(list(functions.values()), f"{robot.name}_ocp_points")
     except codegen.CompilerNotFound:
@@ -152,14 +155,17 @@ def layout(robot, N: int, limits: bool) -> _stages.Layout:
 
 class RobotModel(_stages.Model):
     """The stage blocks of the robot motion problem; stage parameters (h, eps), terminal
-    parameters (gf column-major R then p, Xf)."""
+    parameters (gf column-major R then p, Xf). ``compiled``: call the per-point functions as
+    loaded generated C (for CasADi's virtual machine), else as SX functions (for a function
+    generated to C as a whole)."""
 
-    def __init__(self, robot, N: int, metric: _metric.Metric, limits: bool):
+    def __init__(self, robot, N: int, metric: _metric.Metric, limits: bool,
+                 compiled: bool = True):
         self.robot, self.limits = robot, limits
         self.layout = layout(robot, N, limits)
         self.M = np.asarray(metric.M, dtype=float).ravel(order="F")
         self.Minv = np.linalg.inv(metric.M).ravel(order="F")
-        self.points = point_functions(robot)
+        self.points = point_functions(robot, compiled)
         L = self.layout
         self._terminal, self._terminal_h = _stages.terminal_blocks(
             _terminal_function(robot, limits), L.nx, L.npt, L.nt)

@@ -29,7 +29,7 @@ import numpy as np
 
 from ocp import _stages, riccati, spline
 from ocp.spline import SolveError, SplineResult
-from symse3 import codegen, se3
+from symse3 import se3
 from symse3._dual import check_numeric, check_real
 
 __all__ = ["Planner"]
@@ -142,7 +142,13 @@ def _functions(N: int, M_bytes: bytes) -> dict:
         ca.Function(f"spline_evaluate_{N}", [X, U, P, pt], [cost, infeasibility],
                     ["X", "U", "P", "pt"], ["cost", "infeasibility"])]
     return dict(zip(("newton", "chord", "evaluate"),
-                    compiled(functions, f"spline_planner_{N}"), strict=True))
+                    riccati.compiled(functions, f"spline_planner_{N}"), strict=True))
+
+
+def _adjoint(nx: int, nu: int) -> ca.Function:
+    """``dF^T lam`` of one stage: (nx, nx + nu) x (nx,) -> (nx + nu,)."""
+    dF, lam = ca.MX.sym("dF", nx, nx + nu), ca.MX.sym("lam", nx)
+    return ca.Function("adjoint", [dF, lam], [dF.T @ lam])
 
 
 def _adjoint(nx: int, nu: int) -> ca.Function:

@@ -38,8 +38,11 @@ from __future__ import annotations
 import functools
 
 import casadi as ca
+import numpy as np
 
-__all__ = ["factor_function", "resolve_function", "FACTORS"]
+from symse3 import codegen
+
+__all__ = ["factor_function", "resolve_function", "compiled", "FACTORS"]
 
 #: Names of the factorisation outputs of :func:`factor_function` (inputs of the re-solve).
 FACTORS = ("K", "Qi", "Pn", "Gn", "Xi", "Xiu", "P0i", "Si")
@@ -90,11 +93,18 @@ def _backward_step(nx: int, nu: int, nt: int, F_sp: ca.Sparsity) -> ca.Function:
     Gx, Gu = A.T @ G, B.T @ G
     sol = _cholesky_solve(nu, nx + 1 + nt + nu)(Quu, ca.horzcat(Qux, qu, Gu, ca.SX.eye(nu)))
     K, k, Kn, Qi = -sol[:, :nx], -sol[:, nx], -sol[:, nx + 1:nx + 1 + nt], sol[:, nx + 1 + nt:]
-    Pn = Qxx + Qux.T @ K
     d_ = ca.densify
-    out = d_(ca.vertcat(ca.vec(0.5 * (Pn + Pn.T)), qx + Qux.T @ k, ca.vec(Gx + Qux.T @ Kn)))
+    out = d_(ca.vertcat(ca.vec(symmetric(Qxx + Qux.T @ K)), qx + Qux.T @ k,
+                        ca.vec(Gx + Qux.T @ Kn)))
     return ca.Function("riccati_backward", [acc, H, g, F, d],
                        [out, d_(ca.vec(K)), d_(k), d_(ca.vec(Kn)), d_(ca.vec(Qi))])
+
+
+def symmetric(S):
+    """The symmetric matrix of the upper triangle of S: the lower triangle's expressions are
+    never used, so the generated code computes only half of a symmetric product."""
+    upper = ca.triu(S)
+    return upper + ca.triu(S, False).T
 
 
 def _forward_step(nx: int, nu: int, nt: int, F_sp: ca.Sparsity) -> ca.Function:
@@ -268,3 +278,21 @@ def resolve_function(nx: int, nu: int, nt: int, N: int, F_sparsity=None) -> ca.F
 
     (F, C, free, rho: those of the factorisation)."""
     return _resolve_function(nx, nu, nt, N, _key(nx, nu, F_sparsity))
+
+
+def compiled(functions: list[ca.Function], name: str) -> list:
+    """The functions generated to C in one library (cached on disk by content) and called with
+    numpy arrays (:class:`symse3.codegen.CFunction`: dense inputs and outputs); without a C
+    compiler, CasADi's virtual machine with numpy outputs."""
+    try:
+        lib = codegen.build(functions, name)
+    except codegen.CompilerNotFound:
+        return [_numpy_outputs(f) for f in functions]
+    return [codegen.CFunction(lib.library, f) for f in functions]
+
+
+def _numpy_outputs(f: ca.Function):
+    def call(*args):
+        return [np.array(v) for v in f(*args)]
+    call.function = f
+    return call

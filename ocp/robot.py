@@ -27,7 +27,7 @@ interval (exact for polynomials of degree 5). Limits:
   ``robot.function("inverse_dynamics")``) is bounded at the nodes and the interval midpoints;
   after each solve the largest torque between these check points is located (Newton's method
   on ``d tau / dt`` from fine samples) and the bounds of the check points around an excess are
-  tightened by it, until the continuous torque is within its limit everywhere (to 1e-9 N m).
+  tightened by it, until the continuous torque is within its limit everywhere (to 1e-7 N m).
 
 The NLP is stage-structured (:mod:`ocp._stages`), built once per (robot, N, metric, limits) and
 solved by IPOPT with exact Hessians; boundary data, T and eps are parameters.
@@ -46,20 +46,21 @@ from ocp import _stages
 from ocp._robot_model import CHECKS, RobotModel, point_functions
 from ocp.cost import acceleration_cost
 from ocp.spline import SolveError, _as_metric, _check_N
-from ocp.trajectory import JointTrajectory
+from ocp.trajectory import JointTrajectory, mapped
 from symse3 import casteljau, ik
 from symse3 import metric as _metric
 from symse3._dual import check_numeric, check_real
 from symse3._threads import PerThread
 
-__all__ = ["RobotMotion", "solve_robot_motion", "REGULARIZATION", "CHECKS"]
+__all__ = ["RobotMotion", "solve_robot_motion", "torque_peaks", "tighten", "result",
+           "REGULARIZATION", "CHECKS"]
 
 #: Default weight eps of the joint-space regularisation ``eps int |ddq|^2 dt``.
 REGULARIZATION = 1e-2
 # Samples per half interval when locating the torque peaks between check points.
-_SAMPLES = 12
+_SAMPLES = 6
 # Refinement stops when no torque exceeds its limit by more than this (N m); at most _ROUNDS.
-_REFINE_TOL, _ROUNDS = 1e-9, 8
+_REFINE_TOL, _ROUNDS = 1e-7, 8
 
 _IPOPT = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": 1e-10,
           "ipopt.constr_viol_tol": 1e-10, "ipopt.compl_inf_tol": 1e-10,
@@ -170,13 +171,16 @@ def _bounds(robot, layout, q0, dq0, limits: bool, margin_hi, margin_lo):
 # ----------------------------------------------------------------------------- torque peaks
 
 
-def torque_peaks(traj: JointTrajectory, checks=CHECKS, samples: int = _SAMPLES):
+def torque_peaks(traj: JointTrajectory, checks=CHECKS, samples: int = _SAMPLES,
+                 band: float = 1e-2):
     """The largest and smallest torque of every joint between consecutive check points.
 
     Returns ``(top, bottom)``, each (len(checks) N, n): the maximum / minimum of ``tau_i``
     between check point c and c + 1 (the checks of all intervals in time order, then the last
-    node), located by sampling each span and polishing the best sample by three Newton steps
-    on ``d tau_i / dt = 0``, kept inside the span.
+    node), from samples of each span; where a sample comes within ``band`` (a fraction of the
+    limit) of the effort limit, the best sample is polished by three Newton steps on
+    ``d tau_i / dt = 0`` kept inside the span (elsewhere the sampled extreme is returned: the
+    margin there is large).
     """
     robot, n = traj.robot, traj.robot.nq
     N, h = len(traj.times) - 1, np.diff(traj.times)
@@ -187,36 +191,59 @@ def torque_peaks(traj: JointTrajectory, checks=CHECKS, samples: int = _SAMPLES):
     k = np.repeat(np.arange(N), frac.size)                     # interval of every sample
     s = (frac.ravel()[None, :] * h[:, None]).ravel()
     x = np.hstack([traj.q, traj.dq, traj.ddq])
-    tau = np.array(along.map(k.size)(x[k].T, traj.jerk[k].T, s)[0]).T
+    tau = np.array(mapped(along, k.size)(x[k].T, traj.jerk[k].T, s)[0]).T
     tau, s = tau.reshape(spans, samples + 1, n), s.reshape(spans, samples + 1)
-    k, cols = k.reshape(spans, samples + 1)[:, 0], np.arange(n)
+    k = k.reshape(spans, samples + 1)[:, 0]
+    limit = robot.effort_limit
     out = []
     for sign in (1.0, -1.0):
         best = np.argmax(sign * tau, axis=1)                   # (spans, n)
-        sampled = np.take_along_axis(tau, best[:, None, :], axis=1)[:, 0, :]
-        span = np.repeat(np.arange(spans), n)                  # one candidate per (span, joint)
-        joint = np.tile(cols, spans)
-        t = s[span, best.ravel()]
-        f = along.map(t.size)
-        args = (x[k[span]].T, traj.jerk[k[span]].T)
-        for _ in range(3):
-            _, d1, d2 = (np.array(a)[joint, np.arange(t.size)] for a in f(*args, t))
-            step = np.where(sign * d2 < 0, -d1 / np.where(d2 == 0, 1.0, d2), 0.0)
-            t = np.clip(t + step, s[span, 0], s[span, -1])
-        polished = np.array(f(*args, t)[0])[joint, np.arange(t.size)].reshape(spans, n)
-        out.append(sign * np.maximum(sign * polished, sign * sampled))
+        peak = np.take_along_axis(tau, best[:, None, :], axis=1)[:, 0, :]
+        span, joint = np.nonzero(sign * peak > limit * (1 - band))
+        if span.size:
+            t = s[span, best[span, joint]]
+            f = mapped(along, t.size)
+            args = (x[k[span]].T, traj.jerk[k[span]].T)
+            cols = np.arange(t.size)
+            for _ in range(3):
+                _, d1, d2 = (np.array(a)[joint, cols] for a in f(*args, t))
+                step = np.where(sign * d2 < 0, -d1 / np.where(d2 == 0, 1.0, d2), 0.0)
+                t = np.clip(t + step, s[span, 0], s[span, -1])
+            polished = np.array(f(*args, t)[0])[joint, cols]
+            peak[span, joint] = sign * np.maximum(sign * polished, sign * peak[span, joint])
+        out.append(peak)
     return out[0], out[1]
 
 
-def _margins(robot, traj: JointTrajectory, top, bottom, samples: int = 8) -> dict:
-    """Smallest distances to the limits along the continuous trajectory (module docstring)."""
-    t = np.unique(np.concatenate([np.linspace(a, b, samples + 1) for a, b in
-                                  zip(traj.times[:-1], traj.times[1:], strict=True)]))
-    q, dq, _ = traj.joints(t)
-    tau_max, tau_min = top.max(axis=0), bottom.min(axis=0)
-    return {"position": np.minimum(robot.upper - q.max(axis=0), q.min(axis=0) - robot.lower),
-            "velocity": robot.velocity_limit - np.abs(dq).max(axis=0),
-            "torque": np.minimum(robot.effort_limit - tau_max, tau_min + robot.effort_limit)}
+def _extremes(traj: JointTrajectory):
+    """Exact (max, min) of q and of dq over the trajectory (per joint): q is cubic and dq
+    quadratic on each interval, so the candidates are the nodes and the stationary points."""
+    h = np.diff(traj.times)[:, None]
+    q, dq, ddq, j = traj.q[:-1], traj.dq[:-1], traj.ddq[:-1], traj.jerk
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s_v = np.where(j != 0, -ddq / j, -1.0)                        # d(dq)/ds = 0
+        disc = np.sqrt(np.maximum(ddq**2 - 2 * j * dq, 0.0))
+        s_q = [np.where(j != 0, (-ddq + sign * disc) / j,             # dq(s) = 0
+                        np.where(ddq != 0, -dq / ddq, -1.0)) for sign in (1.0, -1.0)]
+
+    def inside(s):
+        return np.where((s > 0) & (s < h), s, 0.0)
+
+    qs = [traj.q] + [q + dq * t + ddq * t**2 / 2 + j * t**3 / 6 for t in map(inside, s_q)]
+    t = inside(s_v)
+    dqs = [traj.dq, dq + ddq * t + j * t**2 / 2]
+    q_all, dq_all = np.vstack(qs), np.vstack(dqs)
+    return (q_all.max(axis=0), q_all.min(axis=0)), (dq_all.max(axis=0), dq_all.min(axis=0))
+
+
+def _margins(robot, traj: JointTrajectory, top, bottom) -> dict:
+    """Smallest distances to the limits along the continuous trajectory (module docstring):
+    exact for q and dq, from :func:`torque_peaks` for the torque."""
+    (q_hi, q_lo), (v_hi, v_lo) = _extremes(traj)
+    return {"position": np.minimum(robot.upper - q_hi, q_lo - robot.lower),
+            "velocity": robot.velocity_limit - np.maximum(v_hi, -v_lo),
+            "torque": np.minimum(robot.effort_limit - top.max(axis=0),
+                                 bottom.min(axis=0) + robot.effort_limit)}
 
 
 # ----------------------------------------------------------------------------- warm start
@@ -301,10 +328,14 @@ def solve_robot_motion(robot, q0, gf, T: float, *, N: int = 60, Xf=None, dq0=Non
         x = np.hstack([warm_start.q, warm_start.dq, warm_start.ddq])
         jerk = warm_start.jerk
         hi, lo = warm_start.stats["margin_hi"].copy(), warm_start.stats["margin_lo"].copy()
+        lam = warm_start.stats.get("lam_g"), warm_start.stats.get("lam_x")
+        if lam[0] is None or lam[0].shape != (layout.n_g,):
+            lam = None
     else:
         _, x, jerk = _initial_guess(robot, q0, dq0, gf, Xf, T, N)
         hi, lo = np.zeros((n_checks, robot.nq)), np.zeros((n_checks, robot.nq))
-    w0, lam = layout.pack(x, jerk), None
+        lam = None
+    w0 = layout.pack(x, jerk)
     times = np.linspace(0.0, T, N + 1)
     iterations, wall, rounds = 0, 0.0, 0
     for rounds in range(1, _ROUNDS + 1):  # noqa: B007 (rounds is reported)
@@ -322,20 +353,28 @@ def solve_robot_motion(robot, q0, gf, T: float, *, N: int = 60, Xf=None, dq0=Non
                                                 np.array(sol["lam_x"]).ravel())
         x, jerk = layout.unpack(w0)
         traj = _trajectory(robot, times, x, jerk)
-        if not st["success"] or not limits:
+        peaks = torque_peaks(traj)
+        if not st["success"] or not limits or not tighten(traj, hi, lo, peaks):
             break
-        top, bottom = torque_peaks(traj)
-        over_hi = top - robot.effort_limit
-        over_lo = -robot.effort_limit - bottom
-        if max(over_hi.max(), over_lo.max()) <= _REFINE_TOL:
-            break
-        for margin, over in ((hi, over_hi), (lo, over_lo)):
-            bump = np.maximum(over, 0.0) + np.where(over > 0, _REFINE_TOL, 0.0)
-            margin[:-1] += bump          # the check points that bracket each span
-            margin[1:] += bump
-    return _result(robot, metric, traj, sol, st, eps, limits, hi, lo,
-                   {"iterations": iterations, "rounds": rounds, "wall_time": wall,
-                    "build_time": build_time})
+    return result(metric, traj, float(sol["f"]), st["return_status"], bool(st["success"]), eps,
+                  hi, lo, {"iterations": iterations, "rounds": rounds, "wall_time": wall,
+                           "build_time": build_time, "lam_g": lam[0], "lam_x": lam[1]}, peaks)
+
+
+def tighten(traj: JointTrajectory, hi: np.ndarray, lo: np.ndarray, peaks=None) -> bool:
+    """Tighten the torque bounds ``hi``, ``lo`` (2N + 1, n) at the check points around every
+    excess of the continuous torque over its limit (``peaks``: :func:`torque_peaks` of traj);
+    False if there is none above 1e-7 N m (nothing changed)."""
+    limit = traj.robot.effort_limit
+    top, bottom = torque_peaks(traj) if peaks is None else peaks
+    over_hi, over_lo = top - limit, -limit - bottom
+    if max(over_hi.max(), over_lo.max()) <= _REFINE_TOL:
+        return False
+    for margin, over in ((hi, over_hi), (lo, over_lo)):
+        bump = np.maximum(over, 0.0) + np.where(over > 0, _REFINE_TOL, 0.0)
+        margin[:-1] += bump          # the check points that bracket each span
+        margin[1:] += bump
+    return True
 
 
 def _trajectory(robot, times, x, jerk) -> JointTrajectory:
@@ -343,18 +382,19 @@ def _trajectory(robot, times, x, jerk) -> JointTrajectory:
     return JointTrajectory(robot, times, x[:, :n], x[:, n:2 * n], x[:, 2 * n:], jerk)
 
 
-def _result(robot, metric, traj, sol, st, eps, limits, hi, lo, stats) -> RobotMotion:
-    top, bottom = torque_peaks(traj)
-    margins = _margins(robot, traj, top, bottom)
-    J = acceleration_cost(traj, metric, n=6, knots=traj.times)
+def result(metric, traj: JointTrajectory, cost: float, status: str, success: bool, eps: float,
+           hi, lo, stats: dict, peaks=None) -> RobotMotion:
+    """The RobotMotion of a solution (J and the margins along the continuous trajectory);
+    raises SolveError (with the motion as ``iterate``) if the solver did not succeed."""
+    robot = traj.robot
+    top, bottom = torque_peaks(traj) if peaks is None else peaks
     motion = RobotMotion(
         times=traj.times, q=traj.q, dq=traj.dq, ddq=traj.ddq, tau=traj.torques(traj.times),
-        jerk=traj.jerk, J=J, cost=float(sol["f"]), trajectory=traj, margins=margins,
-        stats={"status": st["return_status"], "success": bool(st["success"]), **stats,
-               "margin_hi": hi, "margin_lo": lo},
-        regularization=eps)
-    if not st["success"]:
-        raise SolveError(f"IPOPT did not converge: {st['return_status']} after "
-                         f"{stats['iterations']} iterations", st["return_status"],
-                         stats["iterations"], motion)
+        jerk=traj.jerk, J=acceleration_cost(traj, metric, n=6, knots=traj.times), cost=cost,
+        trajectory=traj, margins=_margins(robot, traj, top, bottom),
+        stats={"status": status, "success": success, **stats, "margin_hi": hi,
+               "margin_lo": lo}, regularization=eps)
+    if not success:
+        raise SolveError(f"the solver did not converge: {status} after {stats['iterations']} "
+                         f"iterations", status, stats["iterations"], motion)
     return motion

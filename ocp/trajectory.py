@@ -1,4 +1,6 @@
-"""A joint trajectory of constant jerk per interval, and the end-effector curve it moves.
+"""The continuous curves of the discrete solutions of :mod:`ocp`: :class:`JointTrajectory` (a
+joint trajectory of constant jerk per interval, and the end-effector curve it moves) and
+:class:`SplineCurve` (the spline of a :class:`~ocp.SplineResult` between its nodes).
 
 On interval k, ``t = t_k + s`` with ``s`` in ``[0, h_k]``::
 
@@ -23,7 +25,7 @@ import functools
 import casadi as ca
 import numpy as np
 
-__all__ = ["JointTrajectory", "polynomial"]
+__all__ = ["JointTrajectory", "SplineCurve", "polynomial", "mapped"]
 
 
 def polynomial(x, j, s, n: int):
@@ -32,6 +34,12 @@ def polynomial(x, j, s, n: int):
     q, dq, ddq = x[:n], x[n:2 * n], x[2 * n:3 * n]
     return (q + dq * s + ddq * s**2 / 2 + j * s**3 / 6, dq + ddq * s + j * s**2 / 2,
             ddq + j * s)
+
+
+@functools.lru_cache(maxsize=64)
+def mapped(f: ca.Function, n: int) -> ca.Function:
+    """``f.map(n)``, built once per (f, n)."""
+    return f.map(n)
 
 
 @functools.cache
@@ -92,7 +100,7 @@ class JointTrajectory:
         """Inverse dynamics ``tau = M(q) ddq + C(q, dq) dq + g(q)`` (eq. 22) along the
         trajectory at the times t, (len(t), n)."""
         q, dq, ddq = self.joints(t)
-        f = self.robot.function("inverse_dynamics").map(len(q))
+        f = mapped(self.robot.function("inverse_dynamics"), len(q))
         return np.array(f(q.T, dq.T, ddq.T)).T
 
     def evaluate(self, t):
@@ -100,7 +108,7 @@ class JointTrajectory:
         at the times t, in one evaluation."""
         q, dq, ddq = self.joints(t)
         m = len(q)
-        g, X, Xdot = _end_effector(self.robot).map(m)(q.T, dq.T, ddq.T)
+        g, X, Xdot = mapped(_end_effector(self.robot), m)(q.T, dq.T, ddq.T)
         poses = np.array(g).T.reshape(m, 4, 4).transpose(0, 2, 1)
         return poses, np.array(X).T, np.array(Xdot).T
 
@@ -119,3 +127,74 @@ class JointTrajectory:
     def acceleration(self, t):
         """Time derivative of the body twist, ``J(q) ddq + Jdot(q, dq) dq``."""
         return self._one(t, 2)
+
+
+@functools.cache
+def _spline_point() -> ca.Function:
+    """``(g_k, X_k, A_k, X_k+1, A_k+1, h, s) -> (vec(g), X, Xdot)`` at local time s of an
+    interval of a discrete acceleration-cost spline (:class:`SplineCurve`)."""
+    from ocp import spline
+    from symse3 import se3
+
+    g16, h, s = ca.SX.sym("g", 16), ca.SX.sym("h"), ca.SX.sym("s")
+    g = ca.reshape(g16, 4, 4)
+    X0, A0, X1, A1 = (ca.SX.sym(name, 6) for name in ("X0", "A0", "X1", "A1"))
+
+    def twist(tau):
+        h00, h10 = 2 * tau**3 - 3 * tau**2 + 1, tau**3 - 2 * tau**2 + tau
+        h01, h11 = -2 * tau**3 + 3 * tau**2, tau**3 - tau**2
+        return h00 * X0 + h10 * h * A0 + h01 * X1 + h11 * h * A1
+
+    def derivative(tau):
+        d00, d10 = 6 * tau**2 - 6 * tau, 3 * tau**2 - 4 * tau + 1
+        d01, d11 = -6 * tau**2 + 6 * tau, 3 * tau**2 - 2 * tau
+        return (d00 * X0 + d01 * X1) / h + d10 * A0 + d11 * A1
+
+    nodes = [twist(c * s / h) for c in spline._C]            # Gauss nodes of [0, s]
+    pose = se3.compose(g, se3.exp(spline.magnus6(s, *nodes)))
+    return ca.Function("spline_point", [g16, X0, A0, X1, A1, h, s],
+                       [ca.vec(pose), twist(s / h), derivative(s / h)])
+
+
+class SplineCurve:
+    """The continuous curve of a one-segment :class:`~ocp.SplineResult` (:func:`ocp.solve_spline`,
+    :class:`ocp.Planner`): on interval k the body twist is the cubic Hermite polynomial of the
+    node values (X_k, A_k, X_{k+1}, A_{k+1}), as in the NLP, and the pose
+    ``g_k exp(Omega(s))`` with Omega the sixth-order Magnus step over [t_k, t_k + s]. A curve in
+    the sense of :func:`ocp.acceleration_cost` and of the simulator's reference tables."""
+
+    def __init__(self, result):
+        if len(result.jumps):
+            raise ValueError("SplineCurve: one segment only (the acceleration jumps at knots)")
+        self.result = result
+        self.times = np.asarray(result.times, dtype=float)
+        self.t0, self.T = float(self.times[0]), float(self.times[-1] - self.times[0])
+
+    def evaluate(self, t):
+        """Poses (m, 4, 4), body twists (m, 6) and their derivatives (m, 6) at the times t."""
+        r = self.result
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        tol = 1e-9 * max(self.T, 1.0)
+        if not np.all(np.isfinite(t)) or np.any(t < self.t0 - tol) or \
+                np.any(t > self.t0 + self.T + tol):
+            raise ValueError(f"t: expected times in [{self.t0}, {self.t0 + self.T}]")
+        t = np.clip(t, self.t0, self.t0 + self.T)
+        k = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.times) - 2)
+        h, s = self.times[k + 1] - self.times[k], t - self.times[k]
+        g = r.poses[k].transpose(0, 2, 1).reshape(-1, 16).T              # column-major
+        out = mapped(_spline_point(), len(t))(g, r.twists[k].T, r.accelerations[k].T,
+                                          r.twists[k + 1].T, r.accelerations[k + 1].T, h, s)
+        poses = np.array(out[0]).T.reshape(-1, 4, 4).transpose(0, 2, 1)
+        return poses, np.array(out[1]).T, np.array(out[2]).T
+
+    def pose(self, t):
+        out = self.evaluate(t)[0]
+        return out[0] if np.ndim(t) == 0 else out
+
+    def twist(self, t):
+        out = self.evaluate(t)[1]
+        return out[0] if np.ndim(t) == 0 else out
+
+    def acceleration(self, t):
+        out = self.evaluate(t)[2]
+        return out[0] if np.ndim(t) == 0 else out

@@ -543,9 +543,23 @@ class SimResult:
                 "peak_torque": float(np.abs(self.tau).max()), "wall_time": self.wall_time}
 
 
+def _is_curve(reference) -> bool:
+    """A casteljau Curve or SampledCurve, or any curve with ``t0``, ``T``, ``evaluate(t)`` and
+    ``twist(t)`` (e.g. the end-effector curve of an optimal joint trajectory, ocp.robot)."""
+    return isinstance(reference, (Curve, SampledCurve)) or all(
+        hasattr(reference, a) for a in ("t0", "T", "evaluate", "twist"))
+
+
 def _joint_reference(robot, curve, q_ref0, times, dt, ik_options):
     """(q_r, dq_r, ddq_r) at times from the differential IK (eq. 26) along the curve, the final
-    values held (at rest) beyond the curve's end; and the IKResult."""
+    values held (at rest) beyond the curve's end; and the IKResult. A reference that carries its
+    own joint trajectory (a ``joints(t) -> (q, dq, ddq)`` method) gives it directly (no IK)."""
+    if hasattr(curve, "joints"):
+        inside = np.minimum(times, curve.t0 + curve.T)
+        q, dq, ddq = curve.joints(inside)
+        beyond = times > curve.t0 + curve.T + 1e-12
+        dq[beyond], ddq[beyond] = 0.0, 0.0
+        return (q, dq, ddq), None
     if isinstance(curve, SampledCurve):
         res = ik.track(robot, curve, q_ref0, None, **(ik_options or {}))
     else:
@@ -573,7 +587,9 @@ def simulate(robot=None, reference=None, controller: str = "workspace-dynamic", 
     Parameters (all defaulted to the paper setting: ``simulate()`` runs it)
     ----------
     robot : symse3.robot.Robot; default the mobile manipulator.
-    reference : a casteljau Curve (or a SampledCurve with reference_mode="sampled"); default
+    reference : a casteljau Curve (or a SampledCurve with reference_mode="sampled"), or any
+        curve with ``t0``, ``T``, ``evaluate`` and ``twist`` (e.g. ``ocp.RobotMotion.curve``,
+        whose ``joints`` then also give the joint controller's reference); default
         :func:`paper_reference` (a De Casteljau cubic like Figure 2's, T = 6 s, from fk of
         :data:`PAPER_Q0`).
     controller : "workspace-pinv", "workspace-dynamic" or "joint".
@@ -616,7 +632,7 @@ def simulate(robot=None, reference=None, controller: str = "workspace-dynamic", 
     if paper:
         q_reference0 = PAPER_Q0 if q_reference0 is None else q_reference0
         reference = paper_reference(robot, q0=robot._check_numeric(q_reference0, "q_reference0"))
-    if not isinstance(reference, (Curve, SampledCurve)):
+    if not _is_curve(reference):
         raise ValueError(f"reference: expected a casteljau Curve or SampledCurve, got "
                          f"{type(reference).__name__}")
     if q0 is None:

@@ -1,0 +1,148 @@
+"""Re-solving the robot motion problem (:func:`ocp.solve_robot_motion`) fast: :class:`RobotPlanner`.
+
+The same NLP (:mod:`ocp._robot_model`: constant jerk per interval, the end-effector J plus the
+regularisation, the limits along the continuous trajectory), solved by the primal-dual
+interior-point method of :mod:`ocp.interior`: per iteration one evaluation of the derivative
+blocks (the per-point functions in generated C) and one Riccati factorisation (generated C),
+warm-started from the previous solution and its multipliers. The first call, and any call the
+interior point does not finish, goes through IPOPT (:func:`ocp.solve_robot_motion`), whose
+multipliers then start the next call. The torque tightenings between check points are kept
+from call to call and refined as in :func:`ocp.solve_robot_motion`.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+
+from ocp import robot as _robot
+from ocp._robot_model import RobotModel
+from ocp.interior import InteriorPoint
+from ocp.spline import _as_metric, _check_N
+from symse3._dual import check_real
+
+__all__ = ["RobotPlanner"]
+
+#: The complementarity of the interior point's duals at a warm start (from the previous
+#: solution, or from IPOPT's multipliers).
+_MU_WARM = 1e-6
+
+
+class RobotPlanner:
+    """``planner = RobotPlanner(robot, N=60)``; ``planner.solve(q0, gf, T, Xf=None, dq0=None)``
+    returns a :class:`~ocp.RobotMotion` like :func:`ocp.solve_robot_motion` with the same
+    arguments (module docstring for the method). ``stats["solver"]`` is "interior-point" or
+    "ipopt" (first call, or fallback). A RobotPlanner holds its warm start: one per thread
+    (calls from several threads on one planner are serialised).
+    """
+
+    def __init__(self, robot, N: int = 60, metric=None, limits: bool = True,
+                 regularization: float = _robot.REGULARIZATION, tol: float = 1e-9,
+                 max_iter: int = 40):
+        self.robot, self.N, self.limits = robot, _check_N(N), bool(limits)
+        self.metric = _as_metric(metric)
+        self.regularization = check_real(regularization, "regularization")
+        self.tol, self.max_iter = check_real(tol, "tol"), int(max_iter)
+        n = robot.nq
+        t0 = time.perf_counter()
+        self.model = RobotModel(robot, self.N, self.metric, self.limits)
+        nodes = np.arange(2 * n) if self.limits else np.zeros(0, int)
+        generated = RobotModel(robot, self.N, self.metric, self.limits, compiled=False)
+        self.ip = InteriorPoint(self.model, 12, nodes, nodes, np.r_[np.zeros(2 * n), np.ones(n)],
+                                f"{robot.name}_motion", blocks_model=generated)
+        self.build_time = time.perf_counter() - t0
+        self._last = None     # (RobotMotion, interior-point duals or None)
+        self._lock = threading.Lock()
+
+    def __repr__(self) -> str:
+        return f"RobotPlanner({self.robot.name!r}, N={self.N}, limits={self.limits})"
+
+    def reset(self) -> None:
+        """Forget the previous solution (the next call goes through IPOPT)."""
+        with self._lock:
+            self._last = None
+
+    def solve(self, q0, gf, T: float, *, Xf=None, dq0=None) -> _robot.RobotMotion:
+        """The motion of :func:`ocp.solve_robot_motion` for (q0, dq0) -> (gf, Xf) in time T."""
+        q0, dq0, gf, Xf, T, eps = _robot._check_inputs(self.robot, q0, gf, T, Xf, dq0,
+                                                       self.regularization)
+        with self._lock:
+            if self._last is not None:
+                motion = self._interior(q0, dq0, gf, Xf, T)
+                if motion is not None:
+                    return motion
+            return self._ipopt(q0, dq0, gf, Xf, T)
+
+    def _ipopt(self, q0, dq0, gf, Xf, T):
+        warm = self._last[0] if self._last is not None else None
+        motion = _robot.solve_robot_motion(
+            self.robot, q0, gf, T, N=self.N, Xf=Xf, dq0=dq0, metric=self.metric,
+            limits=self.limits, regularization=self.regularization, warm_start=warm)
+        motion.stats["solver"] = "ipopt"
+        self._last = (motion, None)
+        return motion
+
+    # -- the interior point ---------------------------------------------------------------
+
+    def _problem_data(self, q0, dq0, gf, Xf, T, hi, lo):
+        """P, pt and the interior point's bounds from those of the IPOPT NLP."""
+        L, n = self.model.layout, self.robot.nq
+        P = np.vstack([np.full(L.N, T / L.N), np.full(L.N, self.regularization)])
+        pt = np.r_[gf[:3, :3].ravel(order="F"), gf[:3, 3], Xf]
+        lbx, ubx, lbg, ubg = _robot._bounds(self.robot, L, q0, dq0, self.limits, hi, lo)
+        xi = L.x_index()[:, :2 * n] if self.limits else L.x_index()[:, :0]
+        node_lo, node_hi = lbx[xi].T, ubx[xi].T                 # (2n, N + 1)
+        node_lo[:, 0], node_hi[:, 0] = -np.inf, np.inf          # x_0 is fixed
+        rows, trows = L.path_rows(), L.terminal_rows()[12:]
+        return P, pt, (np.vstack([lbg[rows].T, node_lo[:, :-1]]),
+                       np.vstack([ubg[rows].T, node_hi[:, :-1]]),
+                       np.r_[lbg[trows], node_lo[:, -1]], np.r_[ubg[trows], node_hi[:, -1]])
+
+    def _duals_from_ipopt(self, motion, X, U, P, pt, bounds):
+        """Interior-point duals from IPOPT's multipliers of the same NLP (``lam_g`` of the
+        gaps, path and terminal rows; ``lam_x`` of the node bounds)."""
+        L, n = self.model.layout, self.robot.nq
+        lam_g, lam_x = motion.stats["lam_g"], motion.stats["lam_x"]
+        xi = L.x_index()[:, :2 * n] if self.limits else L.x_index()[:, :0]
+        node = lam_x[xi].T
+        node[:, 0] = 0.0
+        return self.ip.duals(X, U, P, pt, self.ip.bounds(*bounds), _MU_WARM, floor=1e-3,
+                             lam=lam_g[L.gap_rows()].T, nu=lam_g[L.terminal_rows()[:12]],
+                             zs=np.vstack([lam_g[L.path_rows()].T, node[:, :-1]]),
+                             zt=np.r_[lam_g[L.terminal_rows()[12:]], node[:, -1]])
+
+    def _interior(self, q0, dq0, gf, Xf, T):
+        t0 = time.perf_counter()
+        last, duals = self._last
+        L, n = self.model.layout, self.robot.nq
+        hi, lo = last.stats["margin_hi"].copy(), last.stats["margin_lo"].copy()
+        X = np.hstack([last.q, last.dq, last.ddq]).T.copy(order="F")
+        U = last.jerk.T.copy(order="F")
+        X[:n, 0], X[n:2 * n, 0] = q0, dq0
+        P, pt, bounds = self._problem_data(q0, dq0, gf, Xf, T, hi, lo)
+        if duals is None:
+            duals = self._duals_from_ipopt(last, X, U, P, pt, bounds)
+        iterations, rounds = 0, 0
+        times = np.linspace(0.0, T, L.N + 1)
+        for rounds in range(1, _robot._ROUNDS + 1):  # noqa: B007 (reported)
+            out = self.ip.solve(X, U, P, pt, *bounds, duals=duals, tol=self.tol,
+                                max_iter=self.max_iter, mu_warm=_MU_WARM)
+            iterations += out["iterations"]
+            if not out["converged"]:
+                return None
+            X, U, duals = out["X"], out["U"], out["duals"]
+            traj = _robot._trajectory(self.robot, times, X.T, U.T)
+            peaks = _robot.torque_peaks(traj)
+            if not self.limits or not _robot.tighten(traj, hi, lo, peaks):
+                break
+            P, pt, bounds = self._problem_data(q0, dq0, gf, Xf, T, hi, lo)
+        wall = time.perf_counter() - t0
+        motion = _robot.result(self.metric, traj, out["cost"], "Solve_Succeeded", True,
+                               self.regularization, hi, lo,
+                               {"iterations": iterations, "rounds": rounds, "wall_time": wall,
+                                "build_time": 0.0, "solver": "interior-point"}, peaks)
+        self._last = (motion, duals)
+        return motion
+

@@ -1,0 +1,152 @@
+"""The acceleration-cost motion of the robot (ocp.solve_robot_motion) and its fast re-solve
+(ocp.RobotPlanner), on the paper's mobile manipulator.
+
+References independent of the solver: the free-body optimum of Section 3.1 (ocp.solve_spline:
+the redundant robot can follow it), the limits checked on a fine resampling of the continuous
+trajectory (not on the grid the NLP sees), the closed-loop simulator tracking the result, and
+IPOPT for the interior-point re-solve.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+from ocp import RobotPlanner, SolveError, solve_robot_motion, solve_spline
+from symse3 import se3, sim
+from symse3.robot import mobile_manipulator
+
+Q0, T = sim.PAPER_Q0, 6.0
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return mobile_manipulator()
+
+
+@pytest.fixture(scope="module")
+def task(robot):
+    """The paper setting: fk(q0) to the end of the reference of Figures 7-8, its end twist."""
+    ref = sim.paper_reference(robot)
+    return ref.pose(ref.T), ref.twist(ref.T)
+
+
+@pytest.fixture(scope="module")
+def tight(robot):
+    """The robot with a base x speed limit of 0.22 m/s and a shoulder (puma_joint2) torque limit
+    of 42 N m (the free motion needs 0.35 m/s and 44 N m), so that position (wrist joint 5 at
+    its 100 deg), velocity and torque limits all bind on the paper's motion."""
+    r = copy.copy(robot)
+    r.velocity_limit, r.effort_limit = robot.velocity_limit.copy(), robot.effort_limit.copy()
+    r.velocity_limit[0], r.effort_limit[4] = 0.22, 42.0
+    return r
+
+
+@pytest.fixture(scope="module")
+def limited(tight, task):
+    return solve_robot_motion(tight, Q0, task[0], T, Xf=task[1])
+
+
+def test_free_motion_approaches_the_spline_optimum(robot, task):
+    """Limits off, regularisation -> 0: J of the end-effector curve tends to the free-body
+    optimum for the same boundary data (measured: 6e-6 relative at eps = 1e-2, 3e-8 at
+    1e-4)."""
+    gf, Xf = task
+    J_opt = solve_spline(robot.fk(Q0), np.zeros(6), gf, Xf, T=T, N=64).cost
+    coarse = solve_robot_motion(robot, Q0, gf, T, Xf=Xf, limits=False, regularization=1e-2)
+    fine = solve_robot_motion(robot, Q0, gf, T, Xf=Xf, limits=False, regularization=1e-4,
+                              warm_start=coarse)
+    gaps = [(m.J - J_opt) / J_opt for m in (coarse, fine)]
+    assert -1e-9 < gaps[1] < gaps[0] < 1e-4 and gaps[1] < 1e-6
+    for m in (coarse, fine):
+        g, X, _ = m.curve.evaluate(np.array([0.0, T]))
+        assert np.abs(g[0] - robot.fk(Q0)).max() < 1e-12 and np.abs(X[0]).max() < 1e-12
+        assert np.abs(se3.log(se3.inv(gf) @ g[1])).max() < 1e-8
+        assert np.abs(X[1] - Xf).max() < 1e-8
+    # without limits the paper's motion takes wrist joint 5 beyond its 100 degrees
+    assert coarse.margins["position"].min() < -0.1
+
+
+def test_limits_hold_between_grid_points(limited, tight, robot, task):
+    """Every limit holds to 1e-6 on a resampling 40 times finer than the grid; each kind binds
+    somewhere (a margin below 1e-3), the free motion violates it, and the reported margins are
+    not optimistic (exact for q and dq, polished peaks for torques near their limit)."""
+    m = limited
+    assert m.stats["success"]
+    t = np.linspace(0.0, T, 40 * (len(m.times) - 1) + 1)
+    q, dq, _ = m.trajectory.joints(t)
+    tau = m.trajectory.torques(t)
+    assert np.all(q >= tight.lower - 1e-6) and np.all(q <= tight.upper + 1e-6)
+    assert np.all(np.abs(dq) <= tight.velocity_limit + 1e-6)
+    assert np.all(np.abs(tau) <= tight.effort_limit + 1e-6)
+    fine = {"position": np.minimum(tight.upper - q.max(0), q.min(0) - tight.lower),
+            "velocity": tight.velocity_limit - np.abs(dq).max(0),
+            "torque": tight.effort_limit - np.abs(tau).max(0)}
+    free = solve_robot_motion(tight, Q0, task[0], T, Xf=task[1], limits=False)
+    for kind in fine:
+        assert m.margins[kind].min() < 1e-3, kind                      # it binds
+        near = fine[kind] < 1.0
+        assert np.all(m.margins[kind][near] <= fine[kind][near] + 1e-9), kind  # not optimistic
+        assert free.margins[kind].min() < -1e-3, kind                  # and it matters
+    assert m.J > free.J                                                  # limits cost something
+    assert np.abs(m.tau - np.array(robot.function("inverse_dynamics").map(len(m.times))(
+        m.q.T, m.dq.T, m.ddq.T)).T).max() < 1e-9
+
+
+@pytest.mark.parametrize("controller", ["workspace-dynamic", "joint"])
+def test_tracked_by_the_controllers(limited, tight, controller):
+    """The optimal motion is a reference for the workspace controller (its end-effector curve)
+    and for the joint controller (its joints): tracked at 1 kHz to the accuracy of the paper's
+    reference (tests/test_sim.py: 2e-4 rad, 1e-4 m)."""
+    m = limited
+    res = sim.simulate(tight, reference=m.curve, controller=controller, q0=m.q[0], dq0=m.dq[0],
+                       compiled=True)
+    assert res.pose_error_angle.max() < 2e-4 and res.pose_error_translation.max() < 1e-4
+    assert res.ik is None
+
+
+def test_planner_re_solves_to_the_ipopt_optimum(tight, limited, task):
+    """The interior point warm-started from the previous solution reaches IPOPT's optimum of
+    the same NLP to 1e-8 relative in J, with the limits active (IPOPT from the interior
+    point's trajectory, without its multipliers, and on the same torque tightenings)."""
+    planner = RobotPlanner(tight, N=60)
+    first = planner.solve(Q0, task[0], T, Xf=task[1])
+    assert first.stats["solver"] == "ipopt"
+    goal = task[0] @ se3.exp([0.0, 0.0, 0.03, 0.02, -0.01, 0.0])
+    fast = planner.solve(Q0, goal, T, Xf=task[1])
+    assert fast.stats["solver"] == "interior-point"
+    ref = solve_robot_motion(tight, Q0, goal, T, Xf=task[1], warm_start=fast)
+    assert ref.stats["rounds"] == 1
+    assert abs(fast.J - ref.J) <= 1e-8 * ref.J and abs(fast.cost - ref.cost) <= 1e-8 * ref.cost
+    assert np.abs(fast.q - ref.q).max() < 1e-5
+    for kind in ("position", "velocity", "torque"):
+        assert fast.margins[kind].min() > -1e-6
+
+
+def test_infeasible_task_raises_solve_error(robot):
+    """The base cannot leave its 10 m square: a goal 14 m away is out of reach."""
+    far = robot.fk(Q0) @ se3.exp([0, 0, 0, 14.0, 0, 0])
+    with pytest.raises(SolveError) as err:
+        solve_robot_motion(robot, Q0, far, 4.0, N=20, options={"ipopt.max_iter": 100})
+    assert err.value.status != "Solve_Succeeded"
+    assert err.value.iterate.q.shape == (21, robot.nq)
+
+
+def test_bad_input(robot, task):
+    gf, _ = task
+    with pytest.raises(ValueError, match="T"):
+        solve_robot_motion(robot, Q0, gf, -1.0)
+    with pytest.raises(ValueError, match="q0"):
+        solve_robot_motion(robot, np.zeros(3), gf, T)
+    with pytest.raises(ValueError, match="limits"):
+        solve_robot_motion(robot, Q0 + np.r_[np.zeros(7), 3.0, 0.0], gf, T)
+    with pytest.raises(ValueError, match="regularization"):
+        solve_robot_motion(robot, Q0, gf, T, regularization=0.0)
+    bad = gf.copy()
+    bad[:3, :3] *= 2
+    with pytest.raises(ValueError, match="rotation"):
+        solve_robot_motion(robot, Q0, bad, T)
+    with pytest.raises(ValueError, match="robot"):
+        solve_robot_motion("puma", Q0, gf, T)
