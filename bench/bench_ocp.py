@@ -8,9 +8,17 @@ Generic boundary data, N = 64, M_dg(1, 1), T = 1:
 * references a CasADi user would otherwise write, on the *same* NLP (same variables, same
   constraints, so the same optimum): ``nlpsol`` on the MX graph with CasADi's own derivatives,
   and the same with ``expand: True`` (SX), built once and reused too.
-* the study (``ocp.study``): time per case, serial and on all cores.
+* the study (``ocp.study``): time per case, serial and on all cores;
+* re-solves in milliseconds, side by side in the same run: 1,000 calls of ``pin.aba`` (a fixed
+  unit of work on this machine), today's reused IPOPT solve, ``ocp.Planner`` warm re-solves (the
+  goal moved a little between calls, N = 64) and its first (cold) call, fatrop (CasADi's wheel)
+  on the same stage NLP, and for the robot problem (the paper's mobile manipulator, T = 6 s,
+  N = 60) ``solve_robot_motion`` cold and warm-started (its own IPOPT path) against
+  ``ocp.RobotPlanner`` warm re-solves. Targets: Planner >= 10x faster than the reused IPOPT
+  solve and <= 2x the 1,000 pin.aba calls; RobotPlanner >= 5x faster than its IPOPT path.
 
-Run: ``python bench/bench_ocp.py [--quick]``. Prints medians and ratios.
+Run: ``python bench/bench_ocp.py [--quick] [--fast-only]``. Prints medians, ratios and the load
+average of the machine (the ratios are measured side by side, so load affects both sides).
 """
 
 from __future__ import annotations
@@ -61,10 +69,159 @@ def solve_reference(solver, case):
     return t, float(sol["f"]), solver.stats()["iter_count"]
 
 
+def _aba_unit(repeats: int = 15) -> float:
+    """Median seconds of 1,000 calls of pin.aba from Python on the mobile manipulator."""
+    import pinocchio as pin
+
+    from symse3.robot import mobile_manipulator
+
+    robot = mobile_manipulator()
+    model, data = robot.pin_model, robot.pin_model.createData()
+    rng = np.random.default_rng(0)
+    states = [(robot.pin_configuration(q), rng.normal(size=9), rng.normal(size=9))
+              for q in robot.random_configurations(1000, rng)]
+
+    def unit():
+        for q, v, tau in states:
+            pin.aba(model, data, q, v, tau)
+
+    return statistics.median(timed(unit)[0] for _ in range(repeats))
+
+
+def _moved(g, rng, size=0.01):
+    return g @ se3.exp(size * rng.normal(size=6))
+
+
+def _fatrop(data, costs):
+    """fatrop (CasADi's wheel) on the stage form of the spline NLP (the Planner's stage
+    functions, SX-expanded; the fixed initial components as stage-0 equalities), started from
+    the optimum: (median seconds, largest relative J difference), or None if it does not run."""
+    from ocp import planner as pl
+
+    stage = pl._stage_function(metric.double_geodesic().M)
+    x = [ca.SX.sym(f"x{k}", 18) for k in range(N + 1)]
+    u = [ca.SX.sym(f"u{k}", 12) for k in range(N)]
+    P, X0, Xf = ca.SX.sym("P", 13, N), ca.SX.sym("X0", 6), ca.SX.sym("Xf", 6)
+    w, g, f = [], [], 0
+    for k in range(N):
+        nxt, _, cost = stage(x[k], u[k], P[:, k])
+        w += [x[k], u[k]]
+        g.append(x[k + 1] - nxt)                      # fatrop wants +I on x_{k+1}
+        if k == 0:
+            g.append(x[0][:12] - ca.vertcat(ca.SX.zeros(6), X0))
+        f += cost
+    w.append(x[N])
+    g.append(x[N][:12] - ca.vertcat(ca.SX.zeros(6), Xf))
+    nlp = {"x": ca.vertcat(*w), "p": ca.vertcat(ca.vec(P), X0, Xf), "f": f, "g": ca.vertcat(*g)}
+    n_g = nlp["g"].shape[0]
+    try:
+        solver = ca.nlpsol("fatrop_spline", "fatrop", nlp, {
+            "structure_detection": "auto", "print_time": False, "expand": True,
+            "equality": [True] * n_g, "fatrop": {"print_level": 0, "tol": 1e-11}})
+    except RuntimeError as err:
+        print(f"fatrop: not available ({' '.join(str(err).split())[:200]})")
+        return None
+    times, errs = [], []
+    for c, J in zip(data, costs, strict=True):
+        ref = solve_spline(*c, N=N)
+        states = np.vstack([np.zeros((6, N + 1)), ref.twists.T, ref.accelerations.T])
+        w0 = np.concatenate([np.r_[states[:, k], states[6:, k + 1]] for k in range(N)]
+                            + [states[:, N]])
+        P0 = np.vstack([pl._relative_poses(ref.poses), np.full((1, N), 1.0 / N)])
+        t, sol = timed(solver, x0=w0, p=np.r_[P0.ravel(order="F"), c[1], c[3]], lbg=0, ubg=0)
+        times.append(t)
+        errs.append(abs(float(sol["f"]) - J) / J)
+    return statistics.median(times), max(errs)
+
+
+def fast_paths(quick: bool) -> None:
+    """The re-solve section of the module docstring."""
+    from ocp import Planner, RobotPlanner, solve_robot_motion
+    from symse3 import sim
+    from symse3.robot import mobile_manipulator
+
+    rng = np.random.default_rng(1)
+    n_moves = 10 if quick else 40
+    aba = _aba_unit()
+    base = cases(1)[0]
+    solve_spline(*base, N=N)                                    # the NLP is built
+    goals = [base[2]]
+    for _ in range(n_moves):
+        goals.append(_moved(goals[-1], rng))
+    ipopt = [timed(solve_spline, base[0], base[1], g, base[3], N=N) for g in goals[1:]]
+    planner = Planner(N=N)
+    cold, first = timed(planner.solve, base[0], base[1], goals[0], base[3], 1.0)
+    warm, previous = [], first
+    for g in goals[1:]:
+        warm.append(timed(planner.solve, base[0], base[1], g, base[3], 1.0) + (previous,))
+        previous = warm[-1][1]
+    # IPOPT from the previous solution: the same branch of optima (with large rotations the
+    # problem has several local minima, and De Casteljau's warm start may pick another)
+    same = [timed(solve_spline, base[0], base[1], g, base[3], N=N, warm_start=prev)
+            for g, (_, _, prev) in zip(goals[1:], warm, strict=True)]
+    err = max(abs(r.cost - i.cost) / i.cost for (_, r, _), (_, i) in zip(warm, same,
+                                                                          strict=True))
+    t_ipopt = statistics.median(t for t, _ in ipopt)
+    t_same = statistics.median(t for t, _ in same)
+    t_warm = statistics.median(t for t, _, _ in warm)
+    chords = statistics.median(r.stats["chord_steps"] for _, r, _ in warm)
+    load = os.getloadavg()[0]
+    print(f"\nRe-solves, N = {N}, M_dg, the goal moved by 0.01 (rad, m) between calls "
+          f"({n_moves} calls), load average {load:.2f} on {os.cpu_count()} cores")
+    print(f"{'variant':<52s} {'median [s]':>11s} {'vs IPOPT':>9s} {'vs 1000 aba':>12s}")
+    rows = [("1,000 calls of pin.aba (the unit)", aba),
+            ("solve_spline, NLP reused (IPOPT)", t_ipopt),
+            ("solve_spline from the previous solution (IPOPT)", t_same),
+            (f"Planner.solve, warm ({chords:.0f} chord steps)", t_warm),
+            (f"Planner.solve, first call ({first.stats['iterations']} steps)", cold)]
+    fat = _fatrop(cases(3), [solve_spline(*c, N=N).cost for c in cases(3)])
+    if fat is not None:
+        rows.append(("fatrop on the stage NLP, from the optimum", fat[0]))
+    for name, t in rows:
+        print(f"{name:<52s} {t:11.5f} {t_ipopt / t:9.1f} {t / aba:12.2f}")
+    print(f"Planner vs IPOPT from the previous solution: largest relative difference in J "
+          f"{err:.1e}"
+          + (f"; fatrop {fat[1]:.1e}" if fat else ""))
+    print(f"targets: IPOPT / Planner = {t_ipopt / t_warm:.1f} (>= 10), Planner / 1000 aba = "
+          f"{t_warm / aba:.2f} (<= 2)")
+
+    robot = mobile_manipulator()
+    ref = sim.paper_reference(robot)
+    gf, Xf = ref.pose(ref.T), ref.twist(ref.T)
+    moves = [gf]
+    for _ in range(3 if quick else 8):
+        moves.append(_moved(moves[-1], rng, 0.005))
+    t_cold, motion = timed(solve_robot_motion, robot, sim.PAPER_Q0, gf, 6.0, Xf=Xf)
+    own = []
+    for g in moves[1:]:
+        t, motion = timed(solve_robot_motion, robot, sim.PAPER_Q0, g, 6.0, Xf=Xf,
+                          warm_start=motion)
+        own.append((t, motion))
+    rp = RobotPlanner(robot, N=60)
+    rp.solve(sim.PAPER_Q0, gf, 6.0, Xf=Xf)
+    fast = [timed(rp.solve, sim.PAPER_Q0, g, 6.0, Xf=Xf) for g in moves[1:]]
+    err = max(abs(f.J - o.J) / o.J for (_, f), (_, o) in zip(fast, own, strict=True))
+    t_own, t_fast = statistics.median(t for t, _ in own), statistics.median(t for t, _ in fast)
+    its = statistics.median(m.stats["iterations"] for _, m in fast)
+    solvers = {m.stats["solver"] for _, m in fast}
+    print(f"\nsolve_robot_motion, the paper robot, T = 6 s, N = 60, the goal moved by 0.005 "
+          f"between calls ({len(moves) - 1} calls), load average {os.getloadavg()[0]:.2f}")
+    for name, t in (("solve_robot_motion, cold (IPOPT)", t_cold),
+                    ("solve_robot_motion, warm (IPOPT, its own path)", t_own),
+                    (f"RobotPlanner.solve, warm ({its:.0f} interior-point iterations)", t_fast)):
+        print(f"{name:<60s} {t:9.4f} {t_own / t:9.1f}")
+    print(f"RobotPlanner vs IPOPT: largest relative difference in J {err:.1e}; solvers used "
+          f"{sorted(solvers)}; target IPOPT / RobotPlanner = {t_own / t_fast:.1f} (>= 5)")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--fast-only", action="store_true", help="only the re-solve section")
     args = ap.parse_args()
+    if args.fast_only:
+        fast_paths(args.quick)
+        return
     n_data = 5 if args.quick else 15
     data = cases(n_data)
 
@@ -111,6 +268,7 @@ def main():
     print(f"{'serial':<52s} {t_serial / n_cases:11.4f} {1.0:8.2f}")
     print(f"{f'{os.cpu_count()} processes':<52s} {t_par / n_cases:11.4f} "
           f"{t_par / t_serial:8.2f}")
+    fast_paths(args.quick)
 
 
 if __name__ == "__main__":

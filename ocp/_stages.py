@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ocp.spline import _assemble
+from ocp.spline import _assemble as _scatter
 
 #: The first-order stage blocks a Model returns (``nxu = nx + nu``): ``l`` (1, N) costs,
 #: ``l_xu`` (nxu, N) their gradients, ``f`` (nx, N) dynamics, ``f_xu`` (nx, nxu N) their
@@ -174,6 +174,14 @@ def nlp(model: Model) -> StageNLP:
                                 ["x", "p", "lam_f", "lam_g"], ["hess"]),
     }
     return StageNLP(L, {"x": w, "p": p, "f": f, "g": g}, derivatives)
+
+
+def _assemble(nonzeros, local: ca.Sparsity, rows, cols, shape, upper: bool = False):
+    """:func:`ocp.spline._assemble` of block nonzeros; an all-zero block pattern gives an
+    empty matrix."""
+    if local.nnz() == 0:
+        return ca.MX(*shape)
+    return _scatter(nonzeros, local, rows, cols, shape, upper)
 
 
 def blocks(M, width: int, K: int, upper: bool = False):

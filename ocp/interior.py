@@ -232,10 +232,12 @@ class InteriorPoint:
             return None, mu
         factors = out[6:]
         affine = _slack_steps(pairs, out[4], out[5].ravel(), zero)
-        ap = min(_fraction_to_boundary(pairs[k][i], affine[k][i], tau=1.0)
-                 for k in pairs for i in (0, 1))
-        ad = min(_fraction_to_boundary(pairs[k][i + 2], affine[k][i + 2], tau=1.0)
-                 for k in pairs for i in (0, 1))
+        ap, ad = _step_sizes(
+            {f"{v}_{k}": pairs[k][i] for k in pairs for i, v in enumerate(("sl", "su", "zl",
+                                                                           "zu"))},
+            {f"{v}_{k}": affine[k][i] for k in pairs for i, v in enumerate(("sl", "su", "zl",
+                                                                            "zu"))},
+            bounds, tau=1.0)
         mu_aff = _mean_complementarity(
             {f"{v}_{k}": pairs[k][i] + (ap if i < 2 else ad) * affine[k][i]
              for k in pairs for i, v in enumerate(("sl", "su", "zl", "zu"))}, bounds)
@@ -317,13 +319,20 @@ def _fraction_to_boundary(v, dv, tau: float = _TAU):
     return float(min(1.0, np.min(-tau * v[shrink] / dv[shrink])))
 
 
+def _step_sizes(duals, step, bounds, tau: float = _TAU) -> tuple[float, float]:
+    """Fraction-to-boundary step sizes of the slacks and of the bound duals."""
+    out = []
+    for names in (("sl", "su"), ("zl", "zu")):
+        v = np.concatenate([duals[f"{n}_{k}"][bounds[k][2 + i]] for k in ("s", "t")
+                            for i, n in enumerate(names)])
+        dv = np.concatenate([step[f"{n}_{k}"][bounds[k][2 + i]] for k in ("s", "t")
+                             for i, n in enumerate(names)])
+        out.append(_fraction_to_boundary(v, dv, tau))
+    return out[0], out[1]
+
+
 def _update(X, U, duals, step, bounds):
-    slacks = [(duals[f"{v}_{k}"], step[f"{v}_{k}"], bounds[k][2 + i]) for k in ("s", "t")
-              for i, v in enumerate(("sl", "su"))]
-    mults = [(duals[f"{v}_{k}"], step[f"{v}_{k}"], bounds[k][2 + i]) for k in ("s", "t")
-             for i, v in enumerate(("zl", "zu"))]
-    ap = min([_fraction_to_boundary(s[m], d[m]) for s, d, m in slacks] + [1.0])
-    ad = min([_fraction_to_boundary(z[m], d[m]) for z, d, m in mults] + [1.0])
+    ap, ad = _step_sizes(duals, step, bounds)
     out = dict(duals)
     for k in ("s", "t"):
         for v, a in (("sl", ap), ("su", ap), ("zl", ad), ("zu", ad)):

@@ -44,7 +44,6 @@ import numpy as np
 
 from ocp import _stages
 from ocp._robot_model import CHECKS, RobotModel, point_functions
-from ocp.cost import acceleration_cost
 from ocp.spline import SolveError, _as_metric, _check_N
 from ocp.trajectory import JointTrajectory, mapped
 from symse3 import casteljau, ik
@@ -249,23 +248,33 @@ def _margins(robot, traj: JointTrajectory, top, bottom) -> dict:
 # ----------------------------------------------------------------------------- warm start
 
 
+def _joint_guess(robot, q, q0, dq0, T, N):
+    """Node states and jerks through the joints q (N + 1, n), clipped to the position limits,
+    with rates and accelerations by finite differences (the start (q0, dq0) imposed)."""
+    q = np.array(q, dtype=float)
+    if q.shape != (N + 1, robot.nq) or not np.all(np.isfinite(q)):
+        raise ValueError(f"warm_start: expected finite joints of shape {(N + 1, robot.nq)}, "
+                         f"got {q.shape}")
+    times = np.linspace(0.0, T, N + 1)
+    q = np.clip(q, robot.lower, robot.upper)
+    dq = np.gradient(q, times, axis=0, edge_order=2)
+    ddq = np.gradient(dq, times, axis=0, edge_order=2)
+    q[0], dq[0] = q0, dq0
+    return times, np.hstack([q, dq, ddq]), np.diff(ddq, axis=0) / (T / N)
+
+
 def _initial_guess(robot, q0, dq0, gf, Xf, T, N):
     """Node states and jerks from the De Casteljau cubic (double geodesic) to the goal, inverted
-    by the differential IK (:func:`symse3.ik.track`, eq. 26); the start held if the cubic is
+    by the differential IK (:func:`symse3.ik.track`, eq. 26), clipped to the position limits
+    (rates and accelerations then from the clipped joints); the start held if the cubic is
     undefined or the IK fails."""
-    times = np.linspace(0.0, T, N + 1)
     g0, X0 = robot.fk(q0), robot.jacobian(q0) @ dq0
     try:
         curve = casteljau.cubic(g0, X0, gf, Xf, "double_geodesic", T)
-        res = ik.track(robot, curve, q0, T / N)
-        q, dq, ddq = res.q, res.dq, res.ddq
+        q = ik.track(robot, curve, q0, T / N).q
     except ValueError:
         q = np.repeat(q0[None], N + 1, axis=0)
-        dq, ddq = np.zeros_like(q), np.zeros_like(q)
-    q = np.clip(q, robot.lower, robot.upper)
-    q[0], dq[0] = q0, dq0
-    jerk = np.diff(ddq, axis=0) / (T / N)
-    return times, np.hstack([q, dq, ddq]), jerk
+    return _joint_guess(robot, q, q0, dq0, T, N)
 
 
 # ----------------------------------------------------------------------------- solve
@@ -302,7 +311,9 @@ def solve_robot_motion(robot, q0, gf, T: float, *, N: int = 60, Xf=None, dq0=Non
     enforce the position, velocity and torque limits of the robot (``robot.lower``, ``upper``,
     ``velocity_limit``, ``effort_limit``) along the continuous trajectory; ``regularization``:
     eps > 0. ``warm_start``: a previous :class:`RobotMotion` on the same grid size (its torque
-    tightenings are reused). ``options``: extra nlpsol/IPOPT options.
+    tightenings and multipliers are reused), or joints (N + 1, n) at the grid times (e.g. an
+    interpolation to a goal configuration); default: the De Casteljau cubic to the goal through
+    the differential IK, clipped to the limits. ``options``: extra nlpsol/IPOPT options.
 
     Raises ValueError on bad input and :class:`ocp.SolveError` (with IPOPT's ``status``) when
     IPOPT does not converge, e.g. for a task the limits make infeasible.
@@ -322,9 +333,13 @@ def solve_robot_motion(robot, q0, gf, T: float, *, N: int = 60, Xf=None, dq0=Non
     layout = prob.stage_nlp.layout
     p = np.concatenate([np.tile([T / N, eps], N), gf[:3, :3].ravel(order="F"), gf[:3, 3], Xf])
     n_checks = len(CHECKS) * N + 1
-    if warm_start is not None:
+    if isinstance(warm_start, np.ndarray):
+        _, x, jerk = _joint_guess(robot, warm_start, q0, dq0, T, N)
+        hi, lo, lam = np.zeros((n_checks, robot.nq)), np.zeros((n_checks, robot.nq)), None
+    elif warm_start is not None:
         if not isinstance(warm_start, RobotMotion) or len(warm_start.times) != N + 1:
-            raise ValueError("warm_start: expected a RobotMotion with the same N")
+            raise ValueError("warm_start: expected a RobotMotion with the same N, or joints "
+                             f"({N + 1}, {robot.nq})")
         x = np.hstack([warm_start.q, warm_start.dq, warm_start.ddq])
         jerk = warm_start.jerk
         hi, lo = warm_start.stats["margin_hi"].copy(), warm_start.stats["margin_lo"].copy()
@@ -382,6 +397,18 @@ def _trajectory(robot, times, x, jerk) -> JointTrajectory:
     return JointTrajectory(robot, times, x[:, :n], x[:, n:2 * n], x[:, 2 * n:], jerk)
 
 
+def end_effector_cost(traj: JointTrajectory, metric, n: int = 6) -> float:
+    """J of the end-effector curve (Section 3.1) by n-point Gauss-Legendre quadrature on every
+    interval of the grid (as :func:`ocp.acceleration_cost` with the grid's knots), with one
+    evaluation of the curve."""
+    c, w = _stages.gauss_legendre(n)
+    h = np.diff(traj.times)[:, None]
+    ts = (traj.times[:-1, None] + h * c[None, :]).ravel()
+    _, X, Xdot = traj.evaluate(ts)
+    U = np.array(mapped(metric.function("covariant_acceleration"), ts.size)(X.T, Xdot.T)).T
+    return float(np.einsum("i,ij,jk,ik->", (h * w[None, :]).ravel(), U, metric.M, U))
+
+
 def result(metric, traj: JointTrajectory, cost: float, status: str, success: bool, eps: float,
            hi, lo, stats: dict, peaks=None) -> RobotMotion:
     """The RobotMotion of a solution (J and the margins along the continuous trajectory);
@@ -390,7 +417,7 @@ def result(metric, traj: JointTrajectory, cost: float, status: str, success: boo
     top, bottom = torque_peaks(traj) if peaks is None else peaks
     motion = RobotMotion(
         times=traj.times, q=traj.q, dq=traj.dq, ddq=traj.ddq, tau=traj.torques(traj.times),
-        jerk=traj.jerk, J=acceleration_cost(traj, metric, n=6, knots=traj.times), cost=cost,
+        jerk=traj.jerk, J=end_effector_cost(traj, metric), cost=cost,
         trajectory=traj, margins=_margins(robot, traj, top, bottom),
         stats={"status": status, "success": success, **stats, "margin_hi": hi,
                "margin_lo": lo}, regularization=eps)

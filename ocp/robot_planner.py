@@ -39,7 +39,7 @@ class RobotPlanner:
     """
 
     def __init__(self, robot, N: int = 60, metric=None, limits: bool = True,
-                 regularization: float = _robot.REGULARIZATION, tol: float = 1e-9,
+                 regularization: float = _robot.REGULARIZATION, tol: float = 1e-8,
                  max_iter: int = 40):
         self.robot, self.N, self.limits = robot, _check_N(N), bool(limits)
         self.metric = _as_metric(metric)

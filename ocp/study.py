@@ -30,7 +30,8 @@ from ocp.spline import solve_spline
 from symse3 import casteljau, se3, so3
 from symse3 import metric as _metric
 
-__all__ = ["sample_cases", "run_case", "run", "write_csv", "summary", "STRUCTURES", "COLUMNS"]
+__all__ = ["sample_cases", "run_case", "run", "run_all", "write_csv", "summary", "STRUCTURES",
+           "COLUMNS"]
 
 STRUCTURES = ("double_geodesic", "screw")
 
@@ -120,22 +121,30 @@ def run(n_cases: int, seed: int = 0, workers: int | None = None, executor=None, 
     ``client.get_executor()``). Each row's ``seconds`` is its wall time (the only entry that
     depends on how the study was run). A tqdm progress bar shows completed cases.
     """
+    return run_all(run_case, sample_cases(n_cases, seed), (N, M), workers, executor, progress,
+                   "ocp study")
+
+
+def run_all(fn, cases: list[dict], args: tuple, workers: int | None, executor, progress: bool,
+            desc: str) -> list[dict]:
+    """``[fn(case, *args) for case in cases]`` (each case has its index in ``case["case"]``),
+    serially (``workers`` = 1), on a process pool of ``workers`` (default: all cores), or on
+    any ``concurrent.futures`` executor; rows in case order, with a tqdm progress bar."""
     from tqdm import tqdm
 
-    cases = sample_cases(n_cases, seed)
     rows: list[dict | None] = [None] * len(cases)
-    bar = tqdm(total=len(cases), desc="ocp study", unit="case", disable=not progress)
+    bar = tqdm(total=len(cases), desc=desc, unit="case", disable=not progress)
     if workers is None:
         workers = os.cpu_count() or 1
     if executor is None and workers <= 1:
         for c in cases:
-            rows[c["case"]] = run_case(c, N, M)
+            rows[c["case"]] = fn(c, *args)
             bar.update()
     else:
         own = executor is None
         pool = cf.ProcessPoolExecutor(max_workers=workers) if own else executor
         try:
-            futures = {pool.submit(run_case, c, N, M): c["case"] for c in cases}
+            futures = {pool.submit(fn, c, *args): c["case"] for c in cases}
             for fut in cf.as_completed(futures):
                 rows[futures[fut]] = fut.result()
                 bar.update()
@@ -146,11 +155,13 @@ def run(n_cases: int, seed: int = 0, workers: int | None = None, executor=None, 
     return rows
 
 
-def write_csv(rows: list[dict], path: Path) -> Path:
-    """The study table as CSV (:data:`COLUMNS` and the per-case ``seconds``)."""
+def write_csv(rows: list[dict], path: Path, columns=None) -> Path:
+    """The study table as CSV (``columns``, default :data:`COLUMNS`, and the per-case
+    ``seconds`` if the rows have it)."""
     path = Path(path)
+    extra = ["seconds"] if rows and "seconds" in rows[0] else []
     with path.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=[*COLUMNS, "seconds"])
+        w = csv.DictWriter(fh, fieldnames=[*(columns or COLUMNS), *extra])
         w.writeheader()
         for r in rows:
             w.writerow({k: (f"{v:.10g}" if isinstance(v, float) else v) for k, v in r.items()})

@@ -1,0 +1,130 @@
+"""Study: receding-horizon control of the mobile manipulator toward a goal moving on a circle.
+
+``ocp.receding.run``: every 20 ms (50 Hz) a plan from the measured end-effector state to the
+goal at the end of the horizon (arrival at t = 3 s, then 1 s ahead), tracked by the workspace
+controller (dynamic pull-back) in the code-generated simulation at 1 kHz. Plans by the fast
+optimal planner (``ocp.Planner``, warm-started) and by De Casteljau cubics from the current
+state, for the metric M_dg and a rigid-body metric. Writes the figure, the key numbers (JSON)
+and one row per closed loop (CSV): distances to the goal, executed J, re-solve times inside the
+loop.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from figures._style import save
+from ocp import receding
+from symse3 import metric
+
+CAPTION = """
+Not in the paper. The end effector of the mobile manipulator (from rest at the configuration of
+Figure 6) chases a goal carried on a horizontal circle (radius 0.25 m, 0.2 m/s, orientation
+turned by 60 degrees): every 20 ms the planner is called from the measured end-effector pose and
+twist to the goal's pose and twist at the end of the horizon (arrival at t = 3 s, then 1 s
+ahead), and its plan is the reference of the workspace controller (dynamic pull-back, 1 kHz)
+in the code-generated plant until the next plan. Planners: ocp.Planner (the acceleration-cost
+spline, N = 64, warm-started from its previous solution: chord steps of a Riccati recursion in
+generated C) and the double-geodesic De Casteljau cubic of the same boundary data. Left: the
+paths seen from above (rigid-body metric). Middle: distance to the goal. Right: the wall time of
+every re-solve inside the loop against the 20 ms period. With M_dg the two planners give the same
+motion (the double-geodesic cubic is the optimum up to 1e-7 for these data, as in the De
+Casteljau vs optimum study); with the rigid-body metric the optimal plans lower the executed J.
+"""
+
+RATE, DURATION, QUICK_DURATION = 50.0, 6.0, 1.0
+RIGID = metric.rigid_body(2.0, np.diag([0.1, 0.2, 0.3]), [0.1, 0.05, -0.02])
+METRICS = {"M_dg": None, "rigid": RIGID}
+STYLE = {"ocp": ("black", "-"), "casteljau": ("tab:purple", "--")}
+
+
+def runs(quick: bool = False) -> dict:
+    """The closed loops, {(metric name, planner): result}."""
+    duration = QUICK_DURATION if quick else DURATION
+    metrics = {"M_dg": None} if quick else METRICS
+    return {(m, p): receding.run(p, duration=duration, rate=RATE, metric=M)
+            for m, M in metrics.items() for p in receding.PLANNERS}
+
+
+def _numbers(results) -> dict:
+    out = {"rate [Hz]": RATE}
+    for (m, p), r in results.items():
+        key = f"{m}, {p}"
+        out[f"{key}: final distance [m]"] = float(r["distance"][-1])
+        out[f"{key}: final angle [rad]"] = float(r["angle"][-1])
+        out[f"{key}: executed J"] = r["J"]
+        warm = r["plan_seconds"][1:] if len(r["plan_seconds"]) > 1 else r["plan_seconds"]
+        out[f"{key}: re-solve median [ms]"] = float(1e3 * np.median(warm))
+        out[f"{key}: re-solve worst [ms]"] = float(1e3 * warm.max())
+        out[f"{key}: first solve [ms]"] = float(1e3 * r["plan_seconds"][0])
+        if p == "ocp":
+            out[f"{key}: IPOPT fallbacks"] = r["fallbacks"]
+            out[f"{key}: median iterations"] = float(np.median(r["iterations"]))
+    return out
+
+
+def _figure(results, out: Path) -> list[Path]:
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
+    name = "rigid" if ("rigid", "ocp") in results else "M_dg"
+    ax = axes[0]
+    goal = results[(name, "ocp")]["goal"]
+    ax.plot(goal[:, 0, 3], goal[:, 1, 3], color="tab:green", lw=1, label="goal")
+    for p in receding.PLANNERS:
+        ee = results[(name, p)]["ee"]
+        color, ls = STYLE[p]
+        ax.plot(ee[:, 0, 3], ee[:, 1, 3], color=color, ls=ls, label=f"end effector, {p}")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(f"paths from above ({name} metric)", fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    ax = axes[1]
+    for (m, p), r in results.items():
+        color, ls = STYLE[p]
+        ax.semilogy(r["times"], r["distance"], color=color, ls=ls, alpha=1.0 if m == name else 0.4,
+                    label=f"{p}, {m}")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("distance to the goal [m]")
+    ax.set_title("the end effector reaches the moving goal", fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    ax = axes[2]
+    for (m, p), r in results.items():
+        ms = np.sort(1e3 * r["plan_seconds"][1:])
+        color, ls = STYLE[p]
+        ax.step(ms, np.arange(1, ms.size + 1) / ms.size, where="post", color=color, ls=ls,
+                alpha=1.0 if m == name else 0.5,
+                label=f"{p}, {m}: median {np.median(ms):.1f} ms")
+    ax.axvline(1e3 / RATE, color="tab:red", lw=1, label=f"period ({RATE:.0f} Hz)")
+    ax.set_xscale("log")
+    ax.set_xlabel("re-solve wall time inside the loop [ms]")
+    ax.set_ylabel("fraction of re-solves")
+    ax.set_title("planning time", fontsize=10)
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    return save(fig, out, "study_receding")
+
+
+def make(out: Path, quick: bool = False) -> list[Path]:
+    results = runs(quick)
+    (out / "study_receding.json").write_text(json.dumps(_numbers(results), indent=1))
+    table = out / "study_receding.csv"
+    with table.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["metric", "planner", "distance at 3 s [mm]", "final distance [mm]",
+                    "final angle [deg]", "executed J", "re-solve median [ms]",
+                    "re-solve worst [ms]", "first solve [ms]"])
+        for (m, p), r in results.items():
+            warm = 1e3 * r["plan_seconds"][1:]
+            k3 = min(len(r["times"]) - 1, int(round(3.0 / (r["times"][1] - r["times"][0]))))
+            w.writerow([m, p, f"{1e3 * r['distance'][k3]:.4g}", f"{1e3 * r['distance'][-1]:.4g}",
+                        f"{np.degrees(r['angle'][-1]):.4g}", f"{r['J']:.6g}",
+                        f"{np.median(warm):.4g}", f"{warm.max():.4g}",
+                        f"{1e3 * r['plan_seconds'][0]:.4g}"])
+    return [out / "study_receding.json", table, *_figure(results, out)]

@@ -1,0 +1,95 @@
+"""Study: De Casteljau + IK against the robot's optimal control, within the joint limits.
+
+Runs ``ocp.robot_study`` on random reachable rest-to-rest tasks of the mobile manipulator (seed
+2003): the paper's pipeline (a De Casteljau cubic, double geodesic or screw, inverted by the
+differential IK of eqs. 21, 26) against ``ocp.solve_robot_motion`` (the same J of the end
+effector, eq. 8, with M_dg, and the joint position, velocity and torque limits). Writes the
+table (CSV), its key numbers (JSON) and one figure.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from figures._style import save
+from ocp import robot_study, study
+
+CAPTION = """
+Not in the paper. On random reachable rest-to-rest tasks of the Puma 560 on its holonomic base
+(start and goal configurations within the joint limits, the goal pose the end effector of the
+goal configuration, T = 3-8 s), the paper's pipeline -- a De Casteljau cubic of the end effector
+(double geodesic or screw) inverted by the differential IK of eqs. (21), (26) -- against the
+robot's optimal control (ocp.solve_robot_motion: J of the end-effector curve with M_dg plus a
+small joint regularisation, N = 40, the joint limits enforced along the continuous trajectory).
+Left: the largest excess of each pipeline over the position, velocity and torque limits
+(tasks within the limits at the bottom). Middle: J of the De Casteljau pipelines over J of the
+optimal motion, minus one (negative where De Casteljau is cheaper because it leaves the
+limits). Right: time to compute per task. The IK follows the cubic exactly, so the De
+Casteljau pipelines pay nothing in J where the limits do not bind, but nothing keeps the joints
+within their ranges.
+"""
+
+SEED = 2003
+N_TASKS, N_QUICK, N_GRID = 50, 4, 40
+COLORS = {"double_geodesic": "tab:purple", "screw": "tab:orange", "ocp": "black"}
+FLOOR = 1e-8
+KEY_NUMBERS = ["tasks", "ocp solved",
+               *[f"{p}: share beyond the {k} limit" for p in ("double_geodesic", "screw")
+                 for k in ("position", "velocity", "torque")],
+               "double_geodesic: largest position excess", "ocp: largest position excess",
+               "ocp: largest velocity excess", "ocp: largest torque excess",
+               "double_geodesic: median excess cost over the ocp",
+               "screw: median excess cost over the ocp",
+               "double_geodesic: median peak torque / limit", "ocp: median peak torque / limit",
+               "double_geodesic: median seconds", "ocp: median seconds"]
+
+
+def _figure(rows, out: Path) -> list[Path]:
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
+    ax = axes[0]
+    kinds = ("position", "velocity", "torque")
+    for j, p in enumerate(robot_study.PIPELINES):
+        for i, k in enumerate(kinds):
+            ex = np.maximum([r[f"{p}_{k}_excess"] for r in rows], FLOOR)
+            x = i + (j - 1) * 0.25 + np.random.default_rng(i).uniform(-0.06, 0.06, len(ex))
+            ax.scatter(x, ex, s=10, color=COLORS[p], alpha=0.7,
+                       label=p.replace("_", " ") if i == 0 else None)
+    ax.set_yscale("log")
+    ax.set_xticks(range(3), ["position\n[rad, m]", "velocity\n[rad/s, m/s]", "torque\n[N m, N]"])
+    ax.set_ylabel(f"largest excess over the limit ({FLOOR:g}: within)")
+    ax.set_title(f"limits, {len(rows)} tasks", fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    ax = axes[1]
+    for s in robot_study.PIPELINES[:2]:
+        ex = np.sort([r[f"excess_{s}"] for r in rows if np.isfinite(r[f"excess_{s}"])])
+        ax.step(ex, np.arange(1, ex.size + 1) / max(ex.size, 1), where="post", color=COLORS[s],
+                label=s.replace("_", " "))
+    ax.set_xscale("symlog", linthresh=1e-4)
+    ax.set_xlabel("J_dc / J_ocp - 1")
+    ax.set_ylabel("fraction of tasks")
+    ax.set_title("cost of the end-effector curve", fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    ax = axes[2]
+    data = [[r[f"{p}_seconds"] for r in rows] for p in robot_study.PIPELINES]
+    ax.boxplot(data, tick_labels=["dg cubic\n+ IK", "screw cubic\n+ IK", "robot OCP\n(IPOPT)"])
+    ax.set_yscale("log")
+    ax.set_ylabel("seconds per task")
+    ax.set_title("time to compute", fontsize=10)
+    ax.grid(alpha=0.3)
+    return save(fig, out, "study_robot_ocp")
+
+
+def make(out: Path, quick: bool = False) -> list[Path]:
+    rows = robot_study.run(N_QUICK if quick else N_TASKS, seed=SEED, N=N_GRID, progress=True)
+    paths = [study.write_csv(rows, out / "study_robot_ocp.csv", robot_study.COLUMNS)]
+    full = robot_study.summary(rows)
+    (out / "study_robot_ocp.json").write_text(json.dumps({k: full[k] for k in KEY_NUMBERS},
+                                                         indent=1))
+    paths.append(out / "study_robot_ocp.json")
+    return paths + _figure(rows, out)
