@@ -10,8 +10,8 @@ Generic boundary data, N = 64, M_dg(1, 1), T = 1:
   and the same with ``expand: True`` (SX), built once and reused too.
 * the study (``symse3.ocp.study``): time per case, serial and on all cores;
 * re-solves in milliseconds, side by side in the same run: 1,000 calls of ``pin.aba`` (a fixed
-  unit of work on this machine), today's reused IPOPT solve, ``symse3.ocp.Planner`` warm re-solves (the
-  goal moved a little between calls, N = 64) and its first (cold) call, fatrop (CasADi's wheel)
+  unit of work on this machine), today's reused IPOPT solve, ``symse3.ocp.Planner`` warm re-solves
+  (the goal moved a little between calls, N = 64) and its first (cold) call, fatrop (CasADi's wheel)
   on the same stage NLP, and for the robot problem (the paper's mobile manipulator, T = 6 s,
   N = 60) ``solve_robot_motion`` cold and warm-started (its own IPOPT path) against
   ``symse3.ocp.RobotPlanner`` warm re-solves. Targets: Planner >= 10x faster than the reused IPOPT
@@ -136,8 +136,8 @@ def _fatrop(data, costs):
 
 def fast_paths(quick: bool) -> None:
     """The re-solve section of the module docstring."""
-    from symse3.ocp import Planner, RobotPlanner, solve_robot_motion
     from symse3 import sim
+    from symse3.ocp import Planner, RobotPlanner, solve_robot_motion
     from symse3.robot import mobile_manipulator
 
     rng = np.random.default_rng(1)

@@ -18,9 +18,9 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
+from symse3 import metric
 from symse3.figures._style import save
 from symse3.ocp import receding
-from symse3 import metric
 
 CAPTION = """
 Not in the paper. The end effector of the mobile manipulator (from rest at the configuration of

@@ -11,8 +11,9 @@ fast re-solves, and the studies that compare them with the closed-form De Castel
   the joint position, velocity and torque limits (IPOPT);
 * :class:`Planner`, :class:`RobotPlanner`: the same problems re-solved in milliseconds from the
   previous solution (Riccati recursions in generated C);
-* :mod:`symse3.ocp.study`, :mod:`symse3.ocp.robot_study`: the comparison studies; :mod:`symse3.ocp.receding`: the
-  receding-horizon loop (plan, workspace controller, generated plant).
+* :mod:`symse3.ocp.study`, :mod:`symse3.ocp.robot_study`: the comparison studies;
+  :mod:`symse3.ocp.receding`: the receding-horizon loop (plan, workspace controller, generated
+  plant).
 
 Theory, accuracy and timings: docs/ocp.md.
 """

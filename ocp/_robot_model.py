@@ -1,4 +1,5 @@
-"""The derivative blocks of the robot motion problem (:mod:`symse3.ocp.robot`) for :mod:`symse3.ocp._stages`.
+"""The derivative blocks of the robot motion problem (:mod:`symse3.ocp.robot`) in stage form
+(:mod:`symse3.ocp._stages`).
 
 Stage k has the state ``x = (q, dq, ddq)`` (3n) and the control ``u = j`` (the jerk, n); the
 dynamics are exact and linear (:func:`symse3.ocp.trajectory.polynomial` at s = h). Everything
@@ -20,11 +21,11 @@ import warnings
 import casadi as ca
 import numpy as np
 
+from symse3 import codegen, se3
+from symse3 import metric as _metric
 from symse3.ocp import _stages
 from symse3.ocp.spline import _pose12
 from symse3.ocp.trajectory import polynomial
-from symse3 import codegen, se3
-from symse3 import metric as _metric
 
 #: Torque check points per interval, as fractions of h (the next node closes the interval).
 CHECKS = (0.0, 0.5)
@@ -47,7 +48,7 @@ def _cost_functions(robot):
     x, u, s, y, P = _point_state(n)
     w, eps, Mv, Minv_v = ca.SX.sym("w"), ca.SX.sym("eps"), ca.SX.sym("M", 36), ca.SX.sym("Mi", 36)
     M, Minv = ca.reshape(Mv, 6, 6), ca.reshape(Minv_v, 6, 6)
-    q, dq, ddq = y[:n], y[n:2 * n], y[2 * n:]
+    ddq = y[2 * n:]
     Y = ca.SX.sym("y", 3 * n)
     Jq = robot.function("jacobian")(Y[:n])
     X = Jq @ Y[n:2 * n]

@@ -27,8 +27,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from symse3._threads import PerThread
 from symse3.ocp import _stages, riccati
-from symse3._dual import NumericEvaluator
 
 _TAU = 0.995
 
@@ -55,7 +55,7 @@ class InteriorPoint:
         if blocks_model is not None:
             self._blocks = riccati.compiled([blocks], f"{name}_ip_blocks_{L.N}")[0]
         else:
-            self._blocks = NumericEvaluator(blocks)
+            self._blocks = _BufferedFunction(blocks)
         F_sp, J_sp = self._sparsity(model)
         self._factor, self._resolve = riccati.compiled(
             list(_step_functions(L, n_eq, self.m_s, self.m_t, F_sp, J_sp)),
@@ -426,3 +426,33 @@ def _step_functions(L: _stages.Layout, n_eq: int, m_s: int, m_t: int, F_sp, J_sp
                         ["g", "F", "d", "gN", "C", "c", "Js", "gam_s", "Jt", "gam_t", "free",
                          "rho", *riccati.FACTORS], steps)
     return first, again
+
+
+class _BufferedFunction:
+    """Numeric calls of a dense casadi.Function through a ``FunctionBuffer`` (about 2 us of
+    overhead instead of the 20-30 us of ``Function.__call__`` with numpy arguments); one
+    buffer per thread. Returns 2-D arrays, as :class:`symse3.cfunction.CFunction`."""
+
+    def __init__(self, function: ca.Function):
+        self.function = function
+        self.in_sizes = [function.numel_in(i) for i in range(function.n_in())]
+        self.out_shapes = [function.size_out(i) for i in range(function.n_out())]
+        self._state = PerThread(self._buffer)
+
+    def _buffer(self):
+        buf, trigger = self.function.buffer()
+        ins = [np.zeros(n) for n in self.in_sizes]
+        outs = [np.zeros(r * c) for r, c in self.out_shapes]
+        for i, a in enumerate(ins):
+            buf.set_arg(i, memoryview(a))
+        for i, a in enumerate(outs):
+            buf.set_res(i, memoryview(a))
+        return buf, trigger, ins, outs
+
+    def __call__(self, *args: np.ndarray) -> list[np.ndarray]:
+        _, trigger, ins, outs = self._state.get()
+        for a, x in zip(ins, args, strict=True):
+            a[:] = np.ravel(x, order="F")
+        trigger()
+        return [o.reshape(shape, order="F").copy()
+                for o, shape in zip(outs, self.out_shapes, strict=True)]

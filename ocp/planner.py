@@ -1,15 +1,15 @@
 """Re-solving the acceleration-cost spline (Section 3.1) in milliseconds: :class:`Planner`.
 
-The NLP of :mod:`symse3.ocp.spline` written in stage form (:mod:`symse3.ocp._stages`): the state of node k
-is ``x_k = (xi_k, X_k, A_k)`` (chart coordinates of the pose around the reference pose,
+The NLP of :mod:`symse3.ocp.spline` written in stage form (:mod:`symse3.ocp._stages`): the state of
+node k is ``x_k = (xi_k, X_k, A_k)`` (chart coordinates of the pose around the reference pose,
 body twist, its derivative), the control of interval k is the next node's ``(X_{k+1},
 A_{k+1})``, and the dynamics are the sixth-order Magnus step on the chart,
 
     xi_{k+1} = log(gref_{k+1}^-1 gref_k exp(xi_k) exp(Omega_k)),
 
 with the cost of the interval by 3-point Gauss-Legendre quadrature: the same discretisation,
-so the same optimum, as :func:`symse3.ocp.solve_spline` (its group defect is this equation solved for
-the next node). The boundary conditions are ``xi_0 = 0``, ``X_0 = X0`` (fixed components of x_0)
+so the same optimum, as :func:`symse3.ocp.solve_spline` (its group defect is this equation solved
+for the next node). The boundary conditions are ``xi_0 = 0``, ``X_0 = X0`` (fixed components of x_0)
 and ``xi_N = 0``, ``X_N = Xf`` (terminal equality constraints).
 
 Each Newton step (exact Hessian of the Lagrangian, the linear-quadratic subproblem solved by
@@ -27,10 +27,10 @@ import time
 import casadi as ca
 import numpy as np
 
-from symse3.ocp import _stages, riccati, spline
-from symse3.ocp.spline import SolveError, SplineResult
 from symse3 import se3
 from symse3._dual import check_numeric, check_real
+from symse3.ocp import _stages, riccati, spline
+from symse3.ocp.spline import SplineResult
 
 __all__ = ["Planner"]
 
@@ -151,29 +151,6 @@ def _adjoint(nx: int, nu: int) -> ca.Function:
     return ca.Function("adjoint", [dF, lam], [dF.T @ lam])
 
 
-def _adjoint(nx: int, nu: int) -> ca.Function:
-    """``dF^T lam`` of one stage: (nx, nx + nu) x (nx,) -> (nx + nu,)."""
-    dF, lam = ca.MX.sym("dF", nx, nx + nu), ca.MX.sym("lam", nx)
-    return ca.Function("adjoint", [dF, lam], [dF.T @ lam])
-
-
-def compiled(functions: list[ca.Function], name: str) -> list:
-    """The functions generated to C in one library (cached on disk by content) and called with
-    numpy arrays (:class:`symse3.codegen.CFunction`); without a C compiler, CasADi's virtual
-    machine with numpy outputs."""
-    try:
-        lib = codegen.build(functions, name)
-    except codegen.CompilerNotFound:
-        return [_numpy_outputs(f) for f in functions]
-    return [codegen.CFunction(lib.library, f) for f in functions]
-
-
-def _numpy_outputs(f: ca.Function):
-    def call(*args):
-        return [np.array(v) for v in f(*args)]
-    return call
-
-
 def _relative_poses(gref: np.ndarray) -> np.ndarray:
     """``D_k = gref_{k+1}^-1 gref_k`` as 12-vectors (column-major R, then p), (12, N)."""
     R = np.einsum("kji,kjl->kil", gref[1:, :3, :3], gref[:-1, :3, :3])
@@ -201,8 +178,8 @@ class Planner:
     * later calls start from the previous solution (node k from node k, twists and
       accelerations rescaled to the new T, the same charts: only the boundary data move) and
       take chord steps: the factorisation of the last Newton step with the residuals of the
-      current point (:mod:`symse3.ocp.riccati`), a few per cent of a Newton step each. When they stop
-      contracting (a step above half the previous one) the iteration goes on with full Newton
+      current point (:mod:`symse3.ocp.riccati`), a few per cent of a Newton step each. When they
+      stop contracting (a step above half the previous one) the iteration goes on with full Newton
       steps; when a chart drifts (a pose more than ``recentre`` rad or m from its centre) the
       charts are moved to the current poses first.
 
@@ -263,7 +240,6 @@ class Planner:
 
     def _recentred(self, state: dict) -> dict:
         """The charts moved to the current poses (the factorisation is lost)."""
-        N = self.N
         X = state["X"].copy(order="F")
         X[:6] = 0.0
         return {**state, "gref": _poses(state["gref"], state["X"][:6]), "X": X,

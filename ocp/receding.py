@@ -25,10 +25,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from symse3 import casteljau, se3, sim, so3
 from symse3.ocp.planner import Planner
 from symse3.ocp.spline import _as_metric
 from symse3.ocp.trajectory import SplineCurve
-from symse3 import casteljau, se3, sim, so3
 
 __all__ = ["CircleTarget", "run", "PLANNERS"]
 

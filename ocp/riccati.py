@@ -1,7 +1,7 @@
 """Newton steps of stage problems by a Riccati recursion, as generated C functions.
 
-For the stage problems of :mod:`symse3.ocp._stages` the Newton (SQP) step is the equality-constrained
-linear-quadratic problem
+For the stage problems of :mod:`symse3.ocp._stages` the Newton (SQP) step is the
+equality-constrained linear-quadratic problem
 
     min  sum_k 1/2 [dx; du]^T H_k [dx; du] + g_k^T [dx; du] + 1/2 dx_N^T H_N dx_N + g_N^T dx_N
     s.t. dx_{k+1} = A_k dx_k + B_k du_k + d_k,   C dx_N + c = 0,   dx_0[i] = 0 (i fixed),

@@ -29,8 +29,8 @@ interval (exact for polynomials of degree 5). Limits:
   on ``d tau / dt`` from fine samples) and the bounds of the check points around an excess are
   tightened by it, until the continuous torque is within its limit everywhere (to 1e-7 N m).
 
-The NLP is stage-structured (:mod:`symse3.ocp._stages`), built once per (robot, N, metric, limits) and
-solved by IPOPT with exact Hessians; boundary data, T and eps are parameters.
+The NLP is stage-structured (:mod:`symse3.ocp._stages`), built once per (robot, N, metric, limits)
+and solved by IPOPT with exact Hessians; boundary data, T and eps are parameters.
 """
 
 from __future__ import annotations
@@ -42,14 +42,14 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from symse3.ocp import _stages
-from symse3.ocp._robot_model import CHECKS, RobotModel, point_functions
-from symse3.ocp.spline import SolveError, _as_metric, _check_N
-from symse3.ocp.trajectory import JointTrajectory, mapped
 from symse3 import casteljau, ik
 from symse3 import metric as _metric
 from symse3._dual import check_numeric, check_real
 from symse3._threads import PerThread
+from symse3.ocp import _stages
+from symse3.ocp._robot_model import CHECKS, RobotModel, point_functions
+from symse3.ocp.spline import SolveError, _as_metric, _check_N
+from symse3.ocp.trajectory import JointTrajectory, mapped
 
 __all__ = ["RobotMotion", "solve_robot_motion", "torque_peaks", "tighten", "result",
            "REGULARIZATION", "CHECKS"]

@@ -1,7 +1,7 @@
-"""Re-solving the robot motion problem (:func:`symse3.ocp.solve_robot_motion`) fast: :class:`RobotPlanner`.
+"""Fast re-solves of the robot motion problem (:func:`symse3.ocp.solve_robot_motion`).
 
-The same NLP (:mod:`symse3.ocp._robot_model`: constant jerk per interval, the end-effector J plus the
-regularisation, the limits along the continuous trajectory), solved by the primal-dual
+The same NLP (:mod:`symse3.ocp._robot_model`: constant jerk per interval, the end-effector J plus
+the regularisation, the limits along the continuous trajectory), solved by the primal-dual
 interior-point method of :mod:`symse3.ocp.interior`: per iteration one evaluation of the derivative
 blocks (the per-point functions in generated C) and one Riccati factorisation (generated C),
 warm-started from the previous solution and its multipliers. The first call, and any call the
@@ -17,11 +17,11 @@ import time
 
 import numpy as np
 
+from symse3._dual import check_real
 from symse3.ocp import robot as _robot
 from symse3.ocp._robot_model import RobotModel
 from symse3.ocp.interior import InteriorPoint
 from symse3.ocp.spline import _as_metric, _check_N
-from symse3._dual import check_real
 
 __all__ = ["RobotPlanner"]
 
@@ -65,7 +65,7 @@ class RobotPlanner:
             self._last = None
 
     def solve(self, q0, gf, T: float, *, Xf=None, dq0=None) -> _robot.RobotMotion:
-        """The motion of :func:`symse3.ocp.solve_robot_motion` for (q0, dq0) -> (gf, Xf) in time T."""
+        """The motion of :func:`~symse3.ocp.solve_robot_motion` for (q0, dq0) -> (gf, Xf) in T."""
         q0, dq0, gf, Xf, T, eps = _robot._check_inputs(self.robot, q0, gf, T, Xf, dq0,
                                                        self.regularization)
         with self._lock:

@@ -5,13 +5,13 @@ joints by the differential IK of eqs. (21), (26) (Section 6.2.3): nothing keeps 
 within their limits. :func:`symse3.ocp.solve_robot_motion` optimises the robot's motion for the same
 J with the limits. For each task (fixed seed): a start configuration and a goal pose reachable
 by the robot (the end effector of a second random configuration), rest to rest in T seconds.
-Per task and pipeline -- De Casteljau (both structures) + IK (:func:`symse3.ik.track`, sampled
-at T / 300), and the robot OCP (from De Casteljau + IK clipped to the limits, or if IPOPT fails
-from there, from the joint-space cubic to the task's goal configuration) -- we record the largest excess over the position, velocity and
-torque limits (0 if none), J of the end-effector curve (the same metric) and the excess of the
-De Casteljau pipelines over the OCP, the peak torque as a fraction of the limit, and the time
-to compute. Cases run on any ``concurrent.futures`` executor (:func:`symse3.ocp.study.run_all`); the
-rows do not depend on how they were run, except the times.
+Per task and pipeline -- De Casteljau (both structures) + IK (:func:`symse3.ik.track`, sampled at T
+/ 300), and the robot OCP (from De Casteljau + IK clipped to the limits, or if IPOPT fails from
+there, from the joint-space cubic to the task's goal configuration) -- we record the largest excess
+over the position, velocity and torque limits (0 if none), J of the end-effector curve (the same
+metric) and the excess of the De Casteljau pipelines over the OCP, the peak torque as a fraction of
+the limit, and the time to compute. Cases run on any ``concurrent.futures`` executor
+(:func:`symse3.ocp.study.run_all`); the rows do not depend on how they were run, except the times.
 
 >>> tasks = sample_tasks(2, seed=1)
 >>> sorted(tasks[0])[:4]
@@ -24,12 +24,12 @@ import time
 
 import numpy as np
 
+from symse3 import casteljau, ik, se3, so3
+from symse3 import metric as _metric
 from symse3.ocp.cost import acceleration_cost
 from symse3.ocp.robot import solve_robot_motion
 from symse3.ocp.spline import SolveError
 from symse3.ocp.study import run_all
-from symse3 import casteljau, ik, se3, so3
-from symse3 import metric as _metric
 
 __all__ = ["sample_tasks", "run_task", "run", "summary", "PIPELINES", "COLUMNS", "IK_STEPS"]
 
@@ -144,7 +144,8 @@ def summary(rows: list[dict]) -> dict:
     """Key numbers: share of tasks beyond each limit per De Casteljau pipeline, the largest
     excesses, the OCP's worst excess (0 when it holds the limits) and failures, the median
     excess cost of the De Casteljau pipelines, peak torques and median times."""
-    solved = [r for r in rows if r["ocp_status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")]
+    solved = [r for r in rows
+              if r["ocp_status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")]
     out = {"tasks": len(rows), "ocp solved": len(solved)}
     for p in PIPELINES:
         sel = solved if p == "ocp" else rows

@@ -133,8 +133,8 @@ class JointTrajectory:
 def _spline_point() -> ca.Function:
     """``(g_k, X_k, A_k, X_k+1, A_k+1, h, s) -> (vec(g), X, Xdot)`` at local time s of an
     interval of a discrete acceleration-cost spline (:class:`SplineCurve`)."""
-    from symse3.ocp import spline
     from symse3 import se3
+    from symse3.ocp import spline
 
     g16, h, s = ca.SX.sym("g", 16), ca.SX.sym("h"), ca.SX.sym("s")
     g = ca.reshape(g16, 4, 4)
@@ -157,11 +157,12 @@ def _spline_point() -> ca.Function:
 
 
 class SplineCurve:
-    """The continuous curve of a one-segment :class:`~ocp.SplineResult` (:func:`symse3.ocp.solve_spline`,
-    :class:`symse3.ocp.Planner`): on interval k the body twist is the cubic Hermite polynomial of the
-    node values (X_k, A_k, X_{k+1}, A_{k+1}), as in the NLP, and the pose
-    ``g_k exp(Omega(s))`` with Omega the sixth-order Magnus step over [t_k, t_k + s]. A curve in
-    the sense of :func:`symse3.ocp.acceleration_cost` and of the simulator's reference tables."""
+    """The continuous curve of a one-segment :class:`~symse3.ocp.SplineResult`
+    (:func:`~symse3.ocp.solve_spline`, :class:`~symse3.ocp.Planner`): on interval k the body twist
+    is the cubic Hermite polynomial of the node values (X_k, A_k, X_{k+1}, A_{k+1}), as in the NLP,
+    and the pose ``g_k exp(Omega(s))`` with Omega the sixth-order Magnus step over [t_k, t_k + s]. A
+    curve in the sense of :func:`symse3.ocp.acceleration_cost` and of the simulator's reference
+    tables."""
 
     def __init__(self, result):
         if len(result.jumps):

@@ -1,8 +1,8 @@
 """Generate C from CasADi Functions, compile it, and load it back.
 
 ``build([f, g], "name")`` writes ``name.c`` and ``name.h`` with CasADi's CodeGenerator, compiles
-them with the system C compiler (``-O3 -fPIC -shared``, plus ``-march=native`` where the compiler
-has it: the library is loaded on the machine that built it, and FMA/AVX make the SE(3) maps
+them with the system C compiler (``-O3 -fPIC -shared``, ``-O1`` for sources above a megabyte,
+plus ``-march=native`` where the compiler has it: the library is loaded on the machine that built it, and FMA/AVX make the SE(3) maps
 10-25 % faster) and loads the library with ``casadi.external``. Libraries are cached by a hash of
 the generated source, the compiler command and the CPU that ``-march=native`` resolved to, so an
 unchanged function is never recompiled and a cache shared between machines never hands one a
@@ -50,6 +50,12 @@ NATIVE = "-march=native"
 #: loops of symse3.cfunction): without it a shared library must assume they may be replaced at
 #: load time, and the SE(3) exp batch runs 2x slower. Used where the compiler accepts it.
 NO_INTERPOSITION = "-fno-semantic-interposition"
+#: Sources above this many bytes compile with :data:`LARGE_OPT` instead of ``-O3``: gcc's time
+#: on megabytes of straight-line SX code grows much faster at -O3 (the 5.5 MB step of
+#: ``symse3.ocp.Planner``: 112 s at -O3 -march=native, 24 s at -O1) for a little speed (its
+#: re-solve 10 % faster).
+LARGE_SOURCE = 1_000_000
+LARGE_OPT = "-O1"
 
 
 class CompilerNotFound(RuntimeError):
@@ -101,10 +107,15 @@ def _accepts(cc: str, flag: str) -> bool:
     return probe.returncode == 0
 
 
-def compile_flags(cc: str, native: bool = True) -> list[str]:
-    """The flags :func:`build` compiles with: :data:`CFLAGS`, :data:`NO_INTERPOSITION` if ``cc``
-    has it, and ``-march=native`` if asked for and ``cc`` has it."""
-    flags = [*CFLAGS, NO_INTERPOSITION] if _accepts(cc, NO_INTERPOSITION) else list(CFLAGS)
+def compile_flags(cc: str, native: bool = True, source_bytes: int = 0) -> list[str]:
+    """The flags :func:`build` compiles with: :data:`CFLAGS` (``-O3`` replaced by
+    :data:`LARGE_OPT` for sources above :data:`LARGE_SOURCE` bytes), :data:`NO_INTERPOSITION`
+    if ``cc`` has it, and ``-march=native`` if asked for and ``cc`` has it."""
+    flags = list(CFLAGS)
+    if source_bytes > LARGE_SOURCE:
+        flags = [LARGE_OPT if f == "-O3" else f for f in flags]
+    if _accepts(cc, NO_INTERPOSITION):
+        flags.append(NO_INTERPOSITION)
     return [*flags, NATIVE] if native and native_target(cc) else flags
 
 
@@ -222,12 +233,11 @@ def build(functions, name: str, directory=None, native: bool = True,
     if not name.isidentifier():
         raise ValueError(f"build: name must be a C identifier, got {name!r}")
     cc = find_compiler()
-    flags = compile_flags(cc, native)
-    target = native_target(cc) if NATIVE in flags else ""
-
     with tempfile.TemporaryDirectory() as tmp:
         c_tmp, h_tmp = generate(functions, name, Path(tmp), batch)
         source = c_tmp.read_bytes() + h_tmp.read_bytes()
+        flags = compile_flags(cc, native, len(source))
+        target = native_target(cc) if NATIVE in flags else ""
         key = source + " ".join([cc, *flags, target]).encode()
         digest = hashlib.sha256(key).hexdigest()[:16]
         root = None if directory is not None else cache_dir()

@@ -219,3 +219,14 @@ def test_time_c_reports_a_time(fresh_cache):
     x = ca.DM([0.1, 0.2, 0.3])
     t = codegen.time_c(so3.exp.function(), [x], inner=1000, repeats=5)
     assert np.isfinite(t) and t > 0
+
+
+def test_large_sources_compile_at_a_lower_optimisation_level():
+    """Above codegen.LARGE_SOURCE bytes -O3 is replaced (minutes of gcc for ~10 % speed); the
+    flags are part of the cache key, so the two builds never share a library."""
+    cc = codegen.find_compiler()
+    small, large = (codegen.compile_flags(cc, source_bytes=n)
+                    for n in (codegen.LARGE_SOURCE, codegen.LARGE_SOURCE + 1))
+    assert "-O3" in small and codegen.LARGE_OPT not in small
+    assert codegen.LARGE_OPT in large and "-O3" not in large
+    assert [f for f in small if f != "-O3"] == [f for f in large if f != codegen.LARGE_OPT]

@@ -12,9 +12,9 @@ import threading
 import numpy as np
 import pytest
 
+from symse3 import se3
 from symse3.ocp import Planner, acceleration_cost, riccati, solve_spline
 from symse3.ocp.trajectory import SplineCurve
-from symse3 import se3
 
 
 def _case(rng):
@@ -76,11 +76,13 @@ def test_riccati_step_solves_the_kkt_system():
     g, d, gN, c = rhs()
     out = factor(np.hstack(Hs), g, np.hstack(Fs), d, HN, gN, C, c, free, 10.0)
     for got, want in zip(out[:4], dense(g, d, gN, c), strict=True):
-        assert np.abs(np.array(got).reshape(want.shape) - want).max() < 1e-9 * (1 + np.abs(want).max())
+        off = np.abs(np.array(got).reshape(want.shape) - want).max()
+        assert off < 1e-9 * (1 + np.abs(want).max())
     g, d, gN, c = rhs()
     again = resolve(g, np.hstack(Fs), d, gN, C, c, free, 10.0, *out[4:])
     for got, want in zip(again, dense(g, d, gN, c), strict=True):
-        assert np.abs(np.array(got).reshape(want.shape) - want).max() < 1e-9 * (1 + np.abs(want).max())
+        off = np.abs(np.array(got).reshape(want.shape) - want).max()
+        assert off < 1e-9 * (1 + np.abs(want).max())
 
 
 def test_planner_matches_ipopt_cold_and_warm(planner):

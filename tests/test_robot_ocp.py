@@ -14,8 +14,8 @@ import copy
 import numpy as np
 import pytest
 
+from symse3 import control, se3, sim
 from symse3.ocp import RobotPlanner, SolveError, solve_robot_motion, solve_spline
-from symse3 import se3, sim
 from symse3.robot import mobile_manipulator
 
 Q0, T = sim.PAPER_Q0, 6.0
@@ -95,16 +95,28 @@ def test_limits_hold_between_grid_points(limited, tight, robot, task):
         m.q.T, m.dq.T, m.ddq.T)).T).max() < 1e-9
 
 
-@pytest.mark.parametrize("controller", ["workspace-dynamic", "joint"])
-def test_tracked_by_the_controllers(limited, tight, controller):
-    """The optimal motion is a reference for the workspace controller (its end-effector curve)
-    and for the joint controller (its joints): tracked at 1 kHz to the accuracy of the paper's
-    reference (tests/test_sim.py: 2e-4 rad, 1e-4 m)."""
+def test_tracked_by_the_joint_controller_within_the_limits(limited, tight):
+    """The optimal joints are a reference for the joint controller: with the plant's stops and
+    saturation on, tracked at 1 kHz to the accuracy of the paper's reference (tests/test_sim.py:
+    2e-4 rad, 1e-4 m), every joint within its range and every torque within its limit."""
     m = limited
-    res = sim.simulate(tight, reference=m.curve, controller=controller, q0=m.q[0], dq0=m.dq[0],
-                       compiled=True)
+    res = sim.simulate(tight, reference=m.curve, controller="joint", q0=m.q[0], dq0=m.dq[0])
     assert res.pose_error_angle.max() < 2e-4 and res.pose_error_translation.max() < 1e-4
-    assert res.ik is None
+    assert res.ik is None                                       # the OCP's joints, no IK
+    assert np.all(res.q >= tight.lower - 1e-6) and np.all(res.q <= tight.upper + 1e-6)
+    assert np.all(np.abs(res.tau) <= tight.effort_limit * (1 + 1e-12))
+
+
+def test_tracked_by_the_workspace_controller(limited, tight):
+    """Its end-effector curve is a reference for the workspace controller (dynamic pull-back),
+    tracked to the same accuracy in the paper's ideal plant. That controller resolves the
+    redundancy by its own weighted pseudoinverse, not by the OCP's joints, so the OCP's limits
+    do not carry over to it (measured: joint 5 to 107.7 deg, the shoulder torque to 1.18x its
+    limit; with the plant's limits on it saturates and loses the task: docs/ocp.md)."""
+    m = limited
+    res = sim.simulate(tight, reference=m.curve, controller="workspace-dynamic", q0=m.q[0],
+                       dq0=m.dq[0], limits=False, limit_handling=control.Limits.off())
+    assert res.pose_error_angle.max() < 2e-4 and res.pose_error_translation.max() < 1e-4
 
 
 def test_planner_re_solves_to_the_ipopt_optimum(tight, limited, task):

@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from symse3.ocp import robot_study
 from symse3 import se3
+from symse3.ocp import robot_study
 from symse3.robot import mobile_manipulator
 
 N_GRID = 12  # a coarse grid keeps the solves short; the study itself uses 40
