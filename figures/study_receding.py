@@ -21,6 +21,7 @@ import numpy as np
 from symse3 import metric
 from symse3.figures._style import save
 from symse3.ocp import receding
+from symse3.report import Claim
 
 CAPTION = """
 Not in the paper. The end effector of the mobile manipulator (from rest at the configuration of
@@ -40,6 +41,31 @@ Casteljau vs optimum study); with the rigid-body metric the optimal plans lower 
 RATE, DURATION, QUICK_DURATION = 50.0, 6.0, 1.0
 RIGID = metric.rigid_body(2.0, np.diag([0.1, 0.2, 0.3]), [0.1, 0.05, -0.02])
 METRICS = {"M_dg": None, "rigid": RIGID}
+STEM = "study_receding"
+NUMBERS = {
+    "rate [Hz]": ("re-planning rate", "Hz"),
+    **{f"{m}, {p}: {k}": (f"{m}, {p}: {label}", unit)
+       for m in METRICS for p in receding.PLANNERS
+       for k, label, unit in (("final distance [m]", "final distance to the goal", "m"),
+                              ("final angle [rad]", "final angle to the goal", "rad"),
+                              ("executed J", "J of the executed end-effector motion", ""),
+                              ("re-solve median [ms]", "re-solve inside the loop, median",
+                               "ms"),
+                              ("re-solve worst [ms]", "re-solve inside the loop, worst", "ms"))},
+}
+CLAIMS = [
+    Claim("the optimal planner re-solves at 50 Hz inside the loop (median)",
+          "ours (the issue's target: a re-solve in a few milliseconds)",
+          key=f"{STEM}: M_dg, ocp: re-solve median [ms]", at_most=20.0),
+    Claim("re-planned by the optimal planner, the end effector reaches the moving goal",
+          "ours (within 2 mm of a goal moving at 0.2 m/s)",
+          key=f"{STEM}: M_dg, ocp: final distance [m]", at_most=2e-3,
+          quick=False),
+    Claim("with a rigid-body metric the optimal plans lower the executed J",
+          "ours: De Casteljau is the optimum only for M_dg (Section 3.2)",
+          key=f"{STEM}: rigid, ocp: executed J", per=f"{STEM}: rigid, casteljau: executed J",
+          at_most=1.0, quick=False),
+]
 STYLE = {"ocp": ("black", "-"), "casteljau": ("tab:purple", "--")}
 
 
@@ -113,7 +139,8 @@ def _figure(results, out: Path) -> list[Path]:
 
 def make(out: Path, quick: bool = False) -> list[Path]:
     results = runs(quick)
-    (out / "study_receding.json").write_text(json.dumps(_numbers(results), indent=1))
+    numbers = {f"{STEM}: {k}": v for k, v in _numbers(results).items()}
+    (out / "study_receding.json").write_text(json.dumps(numbers, indent=1))
     table = out / "study_receding.csv"
     with table.open("w", newline="") as fh:
         w = csv.writer(fh)

@@ -17,6 +17,7 @@ import numpy as np
 
 from symse3.figures._style import save
 from symse3.ocp import robot_study, study
+from symse3.report import Claim
 
 CAPTION = """
 Not in the paper. On random reachable rest-to-rest tasks of the Puma 560 on its holonomic base
@@ -48,6 +49,40 @@ KEY_NUMBERS = ["tasks", "ocp solved",
                "double_geodesic: median seconds", "ocp: median seconds"]
 
 
+STEM = "study_robot_ocp"
+_UNITS = {"position": "rad, m", "velocity": "rad/s, m/s", "torque": "N m, N"}
+NUMBERS = {
+    "tasks": ("random reachable tasks", ""),
+    "ocp solved": ("tasks the robot OCP solved", ""),
+    **{f"{p}: share beyond the {k} limit": (f"{p.replace('_', ' ')} + IK: share of tasks beyond "
+                                            f"the {k} limit", "")
+       for p in ("double_geodesic", "screw") for k in ("position", "velocity", "torque")},
+    "double_geodesic: largest position excess": (
+        "double geodesic + IK: largest excess over a position limit", "rad, m"),
+    **{f"ocp: largest {k} excess": (f"robot OCP: largest excess over a {k} limit", u)
+       for k, u in _UNITS.items()},
+    "double_geodesic: median excess cost over the ocp": (
+        "double geodesic + IK: median J / J_ocp - 1", ""),
+    "screw: median excess cost over the ocp": ("screw + IK: median J / J_ocp - 1", ""),
+    "double_geodesic: median peak torque / limit": (
+        "double geodesic + IK: median peak torque over its limit", ""),
+    "ocp: median peak torque / limit": ("robot OCP: median peak torque over its limit", ""),
+    "double_geodesic: median seconds": ("double geodesic + IK: median time per task", "s"),
+    "ocp: median seconds": ("robot OCP: median time per task (IPOPT)", "s"),
+}
+CLAIMS = [
+    *[Claim(f"the robot OCP holds the {k} limits along the continuous trajectory",
+            "ours (the paper's pipeline has no limits, Section 1)",
+            key=f"{STEM}: ocp: largest {k} excess", at_most=1e-6) for k in _UNITS],
+    Claim("the De Casteljau + IK pipeline leaves the joint ranges on some tasks",
+          "on the paper's own motion wrist joint 5 reaches its limit (ours)",
+          key=f"{STEM}: double_geodesic: share beyond the position limit", at_least=0.05,
+          quick=False),
+    Claim("the robot OCP solves (nearly) every task", "ours",
+          key=f"{STEM}: ocp solved", per=f"{STEM}: tasks", at_least=0.9, quick=False),
+]
+
+
 def _figure(rows, out: Path) -> list[Path]:
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
     ax = axes[0]
@@ -70,6 +105,8 @@ def _figure(rows, out: Path) -> list[Path]:
         ax.step(ex, np.arange(1, ex.size + 1) / max(ex.size, 1), where="post", color=COLORS[s],
                 label=s.replace("_", " "))
     ax.set_xscale("symlog", linthresh=1e-4)
+    ticks = [-1.0, -1e-2, -1e-4, 0.0, 1e-4, 1e-2, 1.0]
+    ax.set_xticks(ticks, ["-1", "-1e-2", "-1e-4", "0", "1e-4", "1e-2", "1"])
     ax.set_xlabel("J_dc / J_ocp - 1")
     ax.set_ylabel("fraction of tasks")
     ax.set_title("cost of the end-effector curve", fontsize=10)
@@ -89,7 +126,7 @@ def make(out: Path, quick: bool = False) -> list[Path]:
     rows = robot_study.run(N_QUICK if quick else N_TASKS, seed=SEED, N=N_GRID, progress=True)
     paths = [study.write_csv(rows, out / "study_robot_ocp.csv", robot_study.COLUMNS)]
     full = robot_study.summary(rows)
-    (out / "study_robot_ocp.json").write_text(json.dumps({k: full[k] for k in KEY_NUMBERS},
-                                                         indent=1))
+    numbers = {f"{STEM}: {k}": full[k] for k in KEY_NUMBERS}
+    (out / "study_robot_ocp.json").write_text(json.dumps(numbers, indent=1))
     paths.append(out / "study_robot_ocp.json")
     return paths + _figure(rows, out)
