@@ -53,6 +53,19 @@ def _end_effector(robot) -> ca.Function:
                        [ca.vec(robot.function("fk")(q)), J @ dq, Xdot])
 
 
+def _locate(times: np.ndarray, t):
+    """(interval index, local time) of the times t on the grid ``times``; ValueError outside
+    it (beyond a relative rounding tolerance)."""
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    t0, t1 = times[0], times[-1]
+    tol = 1e-9 * max(t1 - t0, 1.0)
+    if not np.all(np.isfinite(t)) or np.any(t < t0 - tol) or np.any(t > t1 + tol):
+        raise ValueError(f"t: expected times in [{t0}, {t1}]")
+    t = np.clip(t, t0, t1)
+    k = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
+    return k, t - times[k]
+
+
 class JointTrajectory:
     """The joint trajectory through node states with constant jerk on each interval (module
     docstring), and the end-effector curve it moves.
@@ -81,14 +94,7 @@ class JointTrajectory:
                 f"[{self.t0:g}, {self.t0 + self.T:g}] s)")
 
     def _locate(self, t):
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        tol = 1e-9 * max(self.T, 1.0)
-        if not np.all(np.isfinite(t)) or np.any(t < self.t0 - tol) or \
-                np.any(t > self.t0 + self.T + tol):
-            raise ValueError(f"t: expected times in [{self.t0}, {self.t0 + self.T}]")
-        t = np.clip(t, self.t0, self.t0 + self.T)
-        k = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.times) - 2)
-        return k, t - self.times[k]
+        return _locate(self.times, t)
 
     def joints(self, t):
         """``(q, dq, ddq)`` at the times t, each (len(t), n)."""
@@ -174,16 +180,10 @@ class SplineCurve:
     def evaluate(self, t):
         """Poses (m, 4, 4), body twists (m, 6) and their derivatives (m, 6) at the times t."""
         r = self.result
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        tol = 1e-9 * max(self.T, 1.0)
-        if not np.all(np.isfinite(t)) or np.any(t < self.t0 - tol) or \
-                np.any(t > self.t0 + self.T + tol):
-            raise ValueError(f"t: expected times in [{self.t0}, {self.t0 + self.T}]")
-        t = np.clip(t, self.t0, self.t0 + self.T)
-        k = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.times) - 2)
-        h, s = self.times[k + 1] - self.times[k], t - self.times[k]
+        k, s = _locate(self.times, t)
+        h = self.times[k + 1] - self.times[k]
         g = r.poses[k].transpose(0, 2, 1).reshape(-1, 16).T              # column-major
-        out = mapped(_spline_point(), len(t))(g, r.twists[k].T, r.accelerations[k].T,
+        out = mapped(_spline_point(), len(k))(g, r.twists[k].T, r.accelerations[k].T,
                                           r.twists[k + 1].T, r.accelerations[k + 1].T, h, s)
         poses = np.array(out[0]).T.reshape(-1, 4, 4).transpose(0, 2, 1)
         return poses, np.array(out[1]).T, np.array(out[2]).T
