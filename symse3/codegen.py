@@ -1,13 +1,13 @@
 """Generate C from CasADi Functions, compile it, and load it back.
 
 ``build([f, g], "name")`` writes ``name.c`` and ``name.h`` with CasADi's CodeGenerator, compiles
-them with the system C compiler (``-O3 -fPIC -shared``, ``-O1`` for sources above a megabyte,
-plus ``-march=native`` where the compiler has it: the library is loaded on the machine that built it, and FMA/AVX make the SE(3) maps
-10-25 % faster) and loads the library with ``casadi.external``. Libraries are cached by a hash of
-the generated source, the compiler command and the CPU that ``-march=native`` resolved to, so an
-unchanged function is never recompiled and a cache shared between machines never hands one a
-library built for another; the compiled file is moved into place atomically, which makes
-concurrent builds of the same source safe (from threads and from processes).
+them with the system C compiler (``-O3 -fPIC -shared``, ``-O1`` for sources above a megabyte, plus
+``-march=native`` where the compiler has it: the library is loaded on the machine that built it, and
+FMA/AVX make the SE(3) maps 10-25 % faster) and loads the library with ``casadi.external``.
+Libraries are cached by a hash of the generated source, the compiler command and the CPU that
+``-march=native`` resolved to, so an unchanged function is never recompiled and a cache shared
+between machines never hands one a library built for another; the compiled file is moved into place
+atomically, which makes concurrent builds of the same source safe (from threads and from processes).
 
 The cache heals itself (``symse3._cache``): each library has a SHA-256 stamp; a library whose
 stamp does not match (truncated, overwritten) or that fails to load (another architecture,
