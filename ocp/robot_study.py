@@ -5,8 +5,8 @@ joints by the differential IK of eqs. (21), (26) (Section 6.2.3): nothing keeps 
 within their limits. :func:`symse3.ocp.solve_robot_motion` optimises the robot's motion for the same
 J with the limits. For each task (fixed seed): a start configuration and a goal pose reachable
 by the robot (the end effector of a second random configuration), rest to rest in T seconds.
-Per task and pipeline -- De Casteljau (both structures) + IK (:func:`symse3.ik.track`, sampled at T
-/ 300), and the robot OCP (from De Casteljau + IK clipped to the limits, or if IPOPT fails from
+Per task and pipeline -- De Casteljau (both structures) + IK (:func:`symse3.ik.track`, sampled at
+T / 300), and the robot OCP (from De Casteljau + IK clipped to the limits, or if IPOPT fails from
 there, from the joint-space cubic to the task's goal configuration) -- we record the largest excess
 over the position, velocity and torque limits (0 if none), J of the end-effector curve (the same
 metric) and the excess of the De Casteljau pipelines over the OCP, the peak torque as a fraction of
@@ -14,8 +14,8 @@ the limit, and the time to compute. Cases run on any ``concurrent.futures`` exec
 (:func:`symse3.ocp.study.run_all`); the rows do not depend on how they were run, except the times.
 
 >>> tasks = sample_tasks(2, seed=1)
->>> sorted(tasks[0])[:4]
-['T', 'case', 'gf', 'q0']
+>>> sorted(tasks[0])
+['T', 'angle', 'case', 'distance', 'gf', 'q0', 'qf']
 """
 
 from __future__ import annotations
