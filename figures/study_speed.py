@@ -26,8 +26,9 @@ a batch (100,000 inputs for exp/log, 10,000 states for the dynamics), beside the
 calls from Python, one per input (pin.exp6(nu), pin.log6(g), pin.aba); and the wall time of a
 closed-loop simulation of the mobile manipulator at 1 kHz with RK4 (one generated C call)
 against real time. A speed-up here is (Pinocchio called from Python) / (generated C in a C
-loop); docs/benchmarks.md gives full runs and the native anchor (Pinocchio's C++ called from
-C++). The machine's load moves these ratios by up to 2x.
+loop), the two timed alternately over 7 rounds, on the inputs of bench/bench_se3.py (rotation
+angles uniform in [0, pi)); docs/benchmarks.md gives full runs and the native anchor
+(Pinocchio's C++ called from C++). The machine's load moves these ratios by up to 2x.
 """
 
 NUMBERS = {"speedup_SE3_exp": ("pin.exp6 from Python / generated C", "x"),
@@ -59,27 +60,47 @@ def _median_call(fn, args_list, repeats: int = 5) -> float:
     return float(np.median(samples))
 
 
+def _twists(n: int, rng) -> np.ndarray:
+    """(6, n) twists as bench/bench_se3.py draws them: angles uniform in [0, pi), random axes,
+    translations uniform in [-1, 1]."""
+    axes = rng.normal(size=(3, n))
+    axes /= np.linalg.norm(axes, axis=0)
+    return np.vstack([rng.uniform(0, np.pi, n) * axes, rng.uniform(-1, 1, (3, n))])
+
+
+def _interleaved(c_function, c_inputs, n: int, pin_call, pin_args, rounds: int):
+    """Medians over ``rounds`` of the C time per evaluation, of the Pinocchio call and of
+    their ratio in each round: the two are timed alternately, so a change of the machine's load
+    hits both alike (as bench/bench_se3.py does)."""
+    c, p = [], []
+    for _ in range(rounds):
+        c.append(codegen.time_c(c_function, c_inputs, repeats=5) / n)
+        p.append(_median_call(pin_call, pin_args, repeats=1))
+    return float(np.median(c)), float(np.median(p)), float(np.median(np.divide(p, c)))
+
+
 def _rows(quick: bool):
     rng = np.random.default_rng(0)
     n_se3, n_dyn = (10_000, 2_000) if quick else (100_000, 10_000)
-    xi = rng.normal(size=(6, n_se3))
+    rounds = 3 if quick else 7
+    xi = _twists(n_se3, rng)
     g = np.array(se3.exp.function().map(n_se3)(xi))
     calls = 500 if quick else 2000
-    nus = [(se3.to_pin(xi[:, i]),) for i in range(calls)]
-    mats = [(g[:, 4 * i:4 * i + 4],) for i in range(calls)]
-    yield ("SE(3) exp", codegen.time_c(se3.exp.function().map(n_se3), [xi], repeats=7) / n_se3,
-           "pin.exp6(nu)", _median_call(pin.exp6, nus))
-    yield ("SE(3) log", codegen.time_c(se3.log.function().map(n_se3), [g], repeats=7) / n_se3,
-           "pin.log6(g)", _median_call(pin.log6, mats))
+    nus = [(np.ascontiguousarray(se3.to_pin(xi[:, i])),) for i in range(calls)]
+    mats = [(np.ascontiguousarray(g[:, 4 * i:4 * i + 4]),) for i in range(calls)]
+    yield ("SE(3) exp", *_interleaved(se3.exp.function().map(n_se3), [xi], n_se3, pin.exp6,
+                                      nus, rounds), "pin.exp6(nu)")
+    yield ("SE(3) log", *_interleaved(se3.log.function().map(n_se3), [g], n_se3, pin.log6,
+                                      mats, rounds), "pin.log6(g)")
 
     robot = mobile_manipulator()
     model, data = robot.pin_model, robot.pin_model.createData()
     q = robot.random_configurations(n_dyn, rng=1)
     dq, tau = rng.normal(size=(n_dyn, robot.nq)), rng.normal(size=(n_dyn, robot.nq))
     fd = robot.function("forward_dynamics").map(n_dyn)
-    c_fd = codegen.time_c(fd, [q.T, dq.T, tau.T], repeats=7) / n_dyn
     args = [(model, data, q[i], dq[i], tau[i]) for i in range(min(calls, n_dyn))]
-    yield ("forward dynamics (ABA)", c_fd, "pin.aba", _median_call(pin.aba, args))
+    yield ("forward dynamics (ABA)", *_interleaved(fd, [q.T, dq.T, tau.T], n_dyn, pin.aba, args,
+                                                   rounds), "pin.aba")
 
 
 def make(out: Path, quick: bool = False) -> list[Path]:
@@ -93,10 +114,10 @@ def make(out: Path, quick: bool = False) -> list[Path]:
         w = csv.writer(fh)
         w.writerow(["operation", "generated C [us]", "Pinocchio call", "Pinocchio [us]",
                     "speed-up"])
-        for name, c, ref, p in rows:
-            w.writerow([name, f"{c * 1e6:.4g}", ref, f"{p * 1e6:.4g}", f"{p / c:.3g}"])
-    numbers = {f"speedup_{name.split(' (')[0].replace(' ', '_').replace('(3)', '3')}": p / c
-               for name, c, _, p in rows}
+        for name, c, p, ratio, ref in rows:
+            w.writerow([name, f"{c * 1e6:.4g}", ref, f"{p * 1e6:.4g}", f"{ratio:.3g}"])
+    numbers = {f"speedup_{name.split(' (')[0].replace(' ', '_').replace('(3)', '3')}": ratio
+               for name, _, _, ratio, _ in rows}
     numbers["simulation_real_time_factor"] = result.real_time_factor
     numbers["simulation_seconds"] = float(result.times[-1] - result.times[0])
     summary = out / "study_speed.json"
@@ -104,7 +125,7 @@ def make(out: Path, quick: bool = False) -> list[Path]:
 
     fig, ax = _style.plt.subplots(figsize=(7, 3))
     names = [r[0] for r in rows]
-    ax.barh(names, [r[3] / r[1] for r in rows], color="tab:blue")
+    ax.barh(names, [r[3] for r in rows], color="tab:blue")
     ax.axvline(1.0, color="k", lw=0.8)
     ax.set_xscale("log")
     ax.set_xlabel("speed-up of generated C over the Pinocchio call from Python")

@@ -40,7 +40,7 @@ import functools
 import casadi as ca
 import numpy as np
 
-from symse3 import codegen
+from symse3 import _spd, codegen
 
 __all__ = ["factor_function", "resolve_function", "compiled", "FACTORS"]
 
@@ -53,19 +53,7 @@ def _cholesky_solve(n: int, m: int) -> ca.Function:
     """``(A, B) -> A^-1 B`` for a dense SPD n x n A by an unrolled Cholesky factorisation (NaN
     when A is not positive definite)."""
     A, B = ca.SX.sym("A", n, n), ca.SX.sym("B", n, m)
-    L = [[ca.SX(0)] * n for _ in range(n)]
-    for j in range(n):
-        L[j][j] = ca.sqrt(A[j, j] - sum((L[j][k] ** 2 for k in range(j)), ca.SX(0)))
-        for i in range(j + 1, n):
-            L[i][j] = (A[i, j] - sum((L[i][k] * L[j][k] for k in range(j)), ca.SX(0))) / L[j][j]
-    Y = [None] * n
-    for i in range(n):                                    # L Y = B
-        Y[i] = (B[i, :] - sum((L[i][k] * Y[k] for k in range(i)), ca.SX.zeros(1, m))) / L[i][i]
-    X = [None] * n
-    for i in reversed(range(n)):                          # L^T X = Y
-        X[i] = (Y[i] - sum((L[k][i] * X[k] for k in range(i + 1, n)), ca.SX.zeros(1, m))) \
-            / L[i][i]
-    return ca.Function(f"cholesky_solve_{n}_{m}", [A, B], [ca.vertcat(*X)])
+    return ca.Function(f"cholesky_solve_{n}_{m}", [A, B], [_spd.solve(A, B)])
 
 
 def _split(F, nx):

@@ -57,7 +57,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from symse3 import codegen, se3
+from symse3 import _spd, codegen, se3
 from symse3._dual import check_real
 from symse3.casteljau import Curve, SampledCurve, sample_and_hold
 
@@ -277,36 +277,6 @@ class IKResult:
 # symbolic building blocks
 # ------------------------------------------------------------------------------------------
 
-def _cholesky(A):
-    """Lower Cholesky factor of a small dense SPD SX matrix (unrolled, branch-free)."""
-    n = A.shape[0]
-    L = [[ca.SX(0)] * n for _ in range(n)]
-    for j in range(n):
-        d = A[j, j] - sum((L[j][k] ** 2 for k in range(j)), ca.SX(0))
-        L[j][j] = ca.sqrt(d)
-        for i in range(j + 1, n):
-            s = A[i, j] - sum((L[i][k] * L[j][k] for k in range(j)), ca.SX(0))
-            L[i][j] = s / L[j][j]
-    return L
-
-
-def _spd_inverse_det(A):
-    """(A^-1, det A) of a small SPD SX matrix through its Cholesky factor."""
-    n = A.shape[0]
-    L = _cholesky(A)
-    # columns of L^-1 by forward substitution
-    Li = [[ca.SX(0)] * n for _ in range(n)]
-    for c in range(n):
-        for i in range(c, n):
-            rhs = (1.0 if i == c else 0.0) - sum((L[i][k] * Li[k][c] for k in range(c, i)),
-                                                ca.SX(0))
-            Li[i][c] = rhs / L[i][i]
-    Linv = ca.vertcat(*[ca.horzcat(*row) for row in Li])
-    det = 1
-    for i in range(n):
-        det = det * L[i][i] ** 2
-    return Linv.T @ Linv, det
-
 
 def _regularised(A):
     """A + eps (tr A / n) I: SPD even at an exact singularity."""
@@ -373,7 +343,7 @@ def objective(robot, q, kind: str, length=0.5):
         return sum(terms, ca.SX(0)) / (2 * robot.nq)
     Jn = _normalised_jacobian(robot, q, length)
     B = _regularised(Jn @ Jn.T)
-    Binv, det = _spd_inverse_det(B)
+    Binv, det = _spd.inverse_det(B)
     if kind == "condition":
         return ca.sqrt(ca.trace(B) * ca.trace(Binv)) / 6
     if kind == "manipulability":
@@ -422,7 +392,7 @@ def weighted_pseudoinverse(J, w, length, damping, mu0):
     Winv = ca.diag(1 / w)
     A0 = J @ Winv @ J.T
     mu, lam2, C = singularity_damping(A0, length, damping, mu0)
-    Ainv, _ = _spd_inverse_det(A0 + lam2 * C)
+    Ainv, _ = _spd.inverse_det(A0 + lam2 * C)
     return Winv @ J.T @ Ainv, mu, lam2
 
 
@@ -442,7 +412,7 @@ def singularity_damping(A0, length, damping, mu0, measured=None):
     An = _regularised(S @ A0 @ S)
     mean = ca.trace(An) / 6
     Am = An if measured is None else _regularised(S @ measured @ S)
-    _, det = _spd_inverse_det(Am)
+    _, det = _spd.inverse_det(Am)
     mu = ca.sqrt(det) / (ca.trace(Am) / 6) ** 3
     lam2 = damping ** 2 * ca.fmax(0, 1 - (mu / mu0) ** 2) * mean
     C = ca.diag(ca.vertcat(ca.SX.ones(3), length ** 2 * ca.SX.ones(3)))

@@ -19,7 +19,7 @@ import functools
 import casadi as ca
 import numpy as np
 
-from symse3 import ik, se3
+from symse3 import _spd, ik, se3
 from symse3._dual import SYMBOLIC, is_symbolic, to_numpy
 from symse3.control.workspace import SYMMETRY_TOL
 
@@ -50,33 +50,10 @@ WEIGHTINGS = ("constant", "inertia_diagonal", "inertia")
 PULLBACKS = ("pinv", "dynamic")
 
 
-def _cholesky_solve(A, B):
-    """``A^-1 B`` for a small SPD SX matrix: unrolled Cholesky, straight-line (branch-free) code."""
-    n = A.shape[0]
-    L = [[None] * n for _ in range(n)]
-    inv_diag = [None] * n
-    for j in range(n):
-        d = A[j, j] - sum((L[j][k] ** 2 for k in range(j)), ca.SX(0))
-        L[j][j] = ca.sqrt(d)
-        inv_diag[j] = 1 / L[j][j]
-        for i in range(j + 1, n):
-            L[i][j] = (A[i, j] - sum((L[i][k] * L[j][k] for k in range(j)), ca.SX(0))) \
-                * inv_diag[j]
-    Y = [None] * n
-    for i in range(n):  # L Y = B
-        Y[i] = (B[i, :] - sum((L[i][k] * Y[k] for k in range(i)), ca.SX.zeros(1, B.shape[1]))) \
-            * inv_diag[i]
-    Z = [None] * n
-    for i in reversed(range(n)):  # L^T Z = Y
-        Z[i] = (Y[i] - sum((L[k][i] * Z[k] for k in range(i + 1, n)),
-                           ca.SX.zeros(1, B.shape[1]))) * inv_diag[i]
-    return ca.vertcat(*Z)
-
-
 def _spd_solve(A, B):
     if isinstance(A, ca.MX) or isinstance(B, ca.MX):
         return ca.solve(ca.MX(A), ca.MX(B))
-    return _cholesky_solve(ca.SX(A), ca.SX(B))
+    return _spd.solve(ca.SX(A), ca.SX(B))
 
 
 def _weighted_inverse_times(W, B):
