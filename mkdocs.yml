@@ -88,6 +88,7 @@ nav:
       - symse3.ik: api/ik.md
       - symse3.control: api/control.md
       - symse3.sim: api/sim.md
+      - symse3.sim_step: api/sim_step.md
       - symse3.limits: api/limits.md
       - symse3.sim_mujoco: api/sim_mujoco.md
       - symse3.codegen: api/codegen.md

@@ -92,7 +92,7 @@ def run(robot, controller, weighting, x0, refs, p, steps, plant_limits, compiled
         mujoco.mj_step(m, data)
         x = X[:, k + 1]
         x[:n], x[n:2 * n] = data.qpos, data.qvel
-        x[2 * n:3 * n] = y[:n]  # ideal actuators record the command (sim._finish)
+        x[2 * n:3 * n] = y[:n]  # ideal actuators record the command (sim_step._finish)
         x[2 * n + lagged] = data.act[act_index]
         x[3 * n:] = P["drift_rate"] * (k + 1) * dt + P["drift_scale"] * (x[:n] - q_init)
     wall = time.perf_counter() - t0

@@ -18,7 +18,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from symse3 import codegen, control, limits, se3, sim
+from symse3 import codegen, control, limits, se3, sim, sim_step
 from symse3.figures._control_cases import singular_reference
 from symse3.robot import mobile_manipulator
 
@@ -240,7 +240,7 @@ def test_generated_c_step_with_limits_equals_the_sx_step(robot):
         q = sim.PAPER_Q0 + rng.normal(0, 0.1, n)
         q[7] = np.radians(100.0) + 0.01  # joint 5 beyond its limit
         x = np.concatenate([q, rng.normal(0, 2, n), rng.normal(0, 50, n), np.zeros(n)])
-        ref = np.zeros(sim._size(lay))
+        ref = np.zeros(sim_step._size(lay))
         ref[lay["g_r"][0]] = (robot.fk(q) @ se3.exp(rng.normal(0, 0.3, 6))).ravel(order="F")
         p = sim.pack_parameters(robot, sim.Gains(K1=400 * np.eye(3), K2=400 * np.eye(3),
                                                  KD=40 * np.eye(6)),
