@@ -86,6 +86,7 @@ nav:
       - symse3.ocp: api/ocp.md
       - symse3.robot: api/robot.md
       - symse3.ik: api/ik.md
+      - symse3.redundancy: api/redundancy.md
       - symse3.control: api/control.md
       - symse3.sim: api/sim.md
       - symse3.sim_step: api/sim_step.md

@@ -17,7 +17,7 @@ of in standard ways"). This module holds the standard ways, as expressions that 
 
 Every function takes CasADi SX/MX or numpy arrays; limits that are infinite (continuous joints)
 produce no term at all. The singularity-robust (damped) pseudoinverse is
-:func:`symse3.ik.singularity_damping`, shared with the IK.
+:func:`symse3.redundancy.singularity_damping`, shared with the IK.
 """
 
 from __future__ import annotations
@@ -189,7 +189,7 @@ class Limits:
     ``limit_gain`` (1/s^2) and ``limit_margin`` (rad or m per joint, default
     :func:`symse3.limits.default_margins`): the joint-limit term of eq. (21) in the null space of
     the task (0 turns it off). ``damping``, ``mu0``, ``length``: the singularity-robust
-    pseudoinverse (:func:`symse3.ik.singularity_damping`; ``damping = 0``: the undamped
+    pseudoinverse (:func:`symse3.redundancy.singularity_damping`; ``damping = 0``: the undamped
     inverse). Defaults: all on; the damping acts only where the normalised manipulability of
     ``J J^T`` falls below ``mu0`` = 0.005 (at least 0.157 on every reference of the study, 0.001
     through the wrist singularity; docs/control.md).

@@ -19,7 +19,7 @@ import functools
 import casadi as ca
 import numpy as np
 
-from symse3 import _spd, ik, se3
+from symse3 import _spd, redundancy, se3
 from symse3._dual import SYMBOLIC, is_symbolic, to_numpy
 from symse3.control.workspace import SYMMETRY_TOL
 
@@ -73,11 +73,11 @@ def _pinv(J, W):
 
 def _damped_pinv(J, W, damping, mu0, length):
     """(J^#, mu, lambda^2): ``W^-1 J^T (J W^-1 J^T + lambda^2 C)^-1`` with the IK's damping rule
-    (:func:`symse3.ik.singularity_damping`), measured on ``J J^T`` (independent of the weights,
-    so of the robot's mass distribution); exactly :func:`_pinv` where ``mu >= mu0``."""
+    (:func:`symse3.redundancy.singularity_damping`), measured on ``J J^T`` (independent of the
+    weights, so of the robot's mass distribution); exactly :func:`_pinv` where ``mu >= mu0``."""
     Y = _weighted_inverse_times(W, J.T)
     A = J @ Y
-    mu, lam2, C = ik.singularity_damping(A, length, damping, mu0, measured=J @ J.T)
+    mu, lam2, C = redundancy.singularity_damping(A, length, damping, mu0, measured=J @ J.T)
     return _spd_solve(A + lam2 * C, Y.T).T, mu, lam2
 
 

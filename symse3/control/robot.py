@@ -91,10 +91,10 @@ def workspace_torque_expressions(robot, q, dq, g, X, gr, Xr, dXr, K1, K2, KD, w,
     with ``dq_ref = J^# J dq``: the damped velocity is the self-motion;
     :func:`symse3.limits.joint_limit_term` with ``k_limit``, ``limit_margin``, if given) and W
     from :func:`joint_weights`. ``sr_damping`` (with ``sr_mu0``, ``sr_length``): the damped
-    pseudoinverse of :func:`symse3.ik.singularity_damping` (None: undamped). ``tau_max``: the
-    torque is clipped to it (:func:`symse3.limits.saturate`; None: not clipped). Returns
-    {"tau", "tau_unclipped", "f_ff", "f_pd", "phi", "mu"} (mu: the normalised manipulability of
-    the damping rule, or None without damping).
+    pseudoinverse of :func:`symse3.redundancy.singularity_damping` (None: undamped).
+    ``tau_max``: the torque is clipped to it (:func:`symse3.limits.saturate`; None: not
+    clipped). Returns {"tau", "tau_unclipped", "f_ff", "f_pd", "phi", "mu"} (mu: the normalised
+    manipulability of the damping rule, or None without damping).
 
     Parameters
     ----------
@@ -116,7 +116,7 @@ def workspace_torque_expressions(robot, q, dq, g, X, gr, Xr, dXr, K1, K2, KD, w,
     k_limit, limit_margin : (n,) casadi.SX or array_like, optional
         Gain (1/s^2) and margin (rad or m) of the joint-limit term (None: no term).
     sr_damping, sr_mu0, sr_length : optional
-        The singularity-robust damping of :func:`symse3.ik.singularity_damping` (None:
+        The singularity-robust damping of :func:`symse3.redundancy.singularity_damping` (None:
         undamped).
 
     Returns
