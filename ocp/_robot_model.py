@@ -21,7 +21,7 @@ import warnings
 import casadi as ca
 import numpy as np
 
-from symse3 import codegen, se3
+from symse3 import _numeric, codegen, se3
 from symse3 import metric as _metric
 from symse3.ocp import _stages
 from symse3.ocp.spline import _pose12
@@ -106,12 +106,14 @@ def point_functions(robot, compiled: bool = True) -> dict[str, ca.Function]:
     if not compiled:
         return functions
     try:
-        lib = codegen.build(list(functions.values()), f"{robot.name}_ocp_points")
+        lib = codegen.build(list(functions.values()), f"{robot.name}_ocp_points", batch=True)
     except codegen.CompilerNotFound:
         warnings.warn("no C compiler: the robot motion problem runs in CasADi's virtual "
                       "machine (slower)", RuntimeWarning, stacklevel=2)
-        return functions
-    return {key: lib[f.name()] for key, f in functions.items()}
+        return {**functions, "torque_along_batch": _numeric._VirtualMachine(along)}
+    # the torque between grid points, sampled after every solve: one C loop over the samples
+    return {**{key: lib[f.name()] for key, f in functions.items()},
+            "torque_along_batch": codegen.BatchFunction(lib.library, along)}
 
 
 def _bernstein(x, u, h, n):

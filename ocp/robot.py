@@ -49,7 +49,7 @@ from symse3._threads import PerThread
 from symse3.ocp import _stages
 from symse3.ocp._robot_model import CHECKS, RobotModel, point_functions
 from symse3.ocp.spline import SolveError, _as_metric, _check_N
-from symse3.ocp.trajectory import JointTrajectory, mapped
+from symse3.ocp.trajectory import JointTrajectory
 
 __all__ = ["RobotMotion", "solve_robot_motion", "torque_peaks", "tighten", "result",
            "REGULARIZATION", "CHECKS"]
@@ -170,6 +170,13 @@ def _bounds(robot, layout, q0, dq0, limits: bool, margin_hi, margin_lo):
 # ----------------------------------------------------------------------------- torque peaks
 
 
+def _torque_along(along, x, jerk, joint, t):
+    """(tau_j, d tau_j / dt, d2 tau_j / dt2) of joint ``joint[i]`` of item i at local time t[i]."""
+    n = jerk.shape[1]
+    items = np.arange(t.size)
+    return [a[items, joint] for a in along.evaluate(t.size, [x, jerk, t], [3 * n, n, 1])]
+
+
 def torque_peaks(traj: JointTrajectory, checks=CHECKS, samples: int = _SAMPLES,
                  band: float = 1e-2):
     """The largest and smallest torque of every joint between consecutive check points.
@@ -183,14 +190,14 @@ def torque_peaks(traj: JointTrajectory, checks=CHECKS, samples: int = _SAMPLES,
     """
     robot, n = traj.robot, traj.robot.nq
     N, h = len(traj.times) - 1, np.diff(traj.times)
-    along = point_functions(robot)["torque_along"]
+    along = point_functions(robot)["torque_along_batch"]
     edges = np.append(np.asarray(checks, dtype=float), 1.0)
     frac = (edges[:-1, None] + np.diff(edges)[:, None] * np.linspace(0, 1, samples + 1))
     spans = len(checks) * N
     k = np.repeat(np.arange(N), frac.size)                     # interval of every sample
     s = (frac.ravel()[None, :] * h[:, None]).ravel()
     x = np.hstack([traj.q, traj.dq, traj.ddq])
-    tau = np.array(mapped(along, k.size)(x[k].T, traj.jerk[k].T, s)[0]).T
+    tau = along.evaluate(k.size, [x[k], traj.jerk[k], s], [3 * n, n, 1])[0]
     tau, s = tau.reshape(spans, samples + 1, n), s.reshape(spans, samples + 1)
     k = k.reshape(spans, samples + 1)[:, 0]
     limit = robot.effort_limit
@@ -201,14 +208,12 @@ def torque_peaks(traj: JointTrajectory, checks=CHECKS, samples: int = _SAMPLES,
         span, joint = np.nonzero(sign * peak > limit * (1 - band))
         if span.size:
             t = s[span, best[span, joint]]
-            f = mapped(along, t.size)
-            args = (x[k[span]].T, traj.jerk[k[span]].T)
-            cols = np.arange(t.size)
+            args = (along, x[k[span]], traj.jerk[k[span]], joint)
             for _ in range(3):
-                _, d1, d2 = (np.array(a)[joint, cols] for a in f(*args, t))
+                _, d1, d2 = _torque_along(*args, t)
                 step = np.where(sign * d2 < 0, -d1 / np.where(d2 == 0, 1.0, d2), 0.0)
                 t = np.clip(t + step, s[span, 0], s[span, -1])
-            polished = np.array(f(*args, t)[0])[joint, cols]
+            polished = _torque_along(*args, t)[0]
             peak[span, joint] = sign * np.maximum(sign * polished, sign * peak[span, joint])
         out.append(peak)
     return out[0], out[1]
@@ -405,7 +410,7 @@ def end_effector_cost(traj: JointTrajectory, metric, n: int = 6) -> float:
     h = np.diff(traj.times)[:, None]
     ts = (traj.times[:-1, None] + h * c[None, :]).ravel()
     _, X, Xdot = traj.evaluate(ts)
-    U = np.array(mapped(metric.function("covariant_acceleration"), ts.size)(X.T, Xdot.T)).T
+    U = metric.covariant_acceleration(X, Xdot)          # a batch (m, 6), one C call
     return float(np.einsum("i,ij,jk,ik->", (h * w[None, :]).ravel(), U, metric.M, U))
 
 

@@ -25,6 +25,8 @@ import functools
 import casadi as ca
 import numpy as np
 
+from symse3 import _numeric
+
 __all__ = ["JointTrajectory", "SplineCurve", "polynomial", "mapped"]
 
 
@@ -40,6 +42,15 @@ def polynomial(x, j, s, n: int):
 def mapped(f: ca.Function, n: int) -> ca.Function:
     """``f.map(n)``, built once per (f, n)."""
     return f.map(n)
+
+
+def batched(f: ca.Function, *rows) -> list[np.ndarray]:
+    """``f`` on a batch in one call of its generated C (``symse3._numeric.batch_backend``:
+    cached on disk; CasADi's map without a C compiler): item k of input i is row k of
+    ``rows[i]``; outputs (m, nnz_out), column-major per item."""
+    m = len(rows[0])
+    rows = [np.ascontiguousarray(r, dtype=float).reshape(m, -1) for r in rows]
+    return _numeric.batch_backend(f).evaluate(m, rows, [r.shape[1] for r in rows])
 
 
 @functools.cache
@@ -105,18 +116,13 @@ class JointTrajectory:
     def torques(self, t) -> np.ndarray:
         """Inverse dynamics ``tau = M(q) ddq + C(q, dq) dq + g(q)`` (eq. 22) along the
         trajectory at the times t, (len(t), n)."""
-        q, dq, ddq = self.joints(t)
-        f = mapped(self.robot.function("inverse_dynamics"), len(q))
-        return np.array(f(q.T, dq.T, ddq.T)).T
+        return batched(self.robot.function("inverse_dynamics"), *self.joints(t))[0]
 
     def evaluate(self, t):
         """End-effector poses (m, 4, 4), body twists (m, 6) and their time derivatives (m, 6)
         at the times t, in one evaluation."""
-        q, dq, ddq = self.joints(t)
-        m = len(q)
-        g, X, Xdot = mapped(_end_effector(self.robot), m)(q.T, dq.T, ddq.T)
-        poses = np.array(g).T.reshape(m, 4, 4).transpose(0, 2, 1)
-        return poses, np.array(X).T, np.array(Xdot).T
+        g, X, Xdot = batched(_end_effector(self.robot), *self.joints(t))
+        return g.reshape(-1, 4, 4).transpose(0, 2, 1), X, Xdot
 
     def _one(self, t, which: int):
         out = self.evaluate(t)[which]

@@ -26,6 +26,7 @@ import importlib.util
 import subprocess
 import sys
 import sysconfig
+import threading
 from pathlib import Path
 
 import casadi as ca
@@ -235,12 +236,24 @@ class BatchFunction:
 _FASTCALL = Path(__file__).with_name("_fastcall.c")
 
 
-@functools.cache
+# sysconfig fills its table on first use, not atomically: a thread that asks while another
+# fills it can read None (seen in a Dask worker whose 4 threads made their first numeric call
+# at once). Filled here, under the import lock, before any thread can ask.
+sysconfig.get_config_vars()
+_FASTCALL_LOCK = threading.Lock()
+
+
 def fastcall_module():
     """The extension ``symse3._fastcall`` (:meth:`BatchFunction.caller`), compiled from
     ``_fastcall.c`` into the cache (keyed by the source, Python's and numpy's versions and the
     compiler flags) on first use; None where it cannot be (no compiler or no Python headers):
     the callers then use ctypes."""
+    with _FASTCALL_LOCK:  # one build per process, whichever thread asks first
+        return _fastcall_module()
+
+
+@functools.cache
+def _fastcall_module():
     from symse3 import _cache, codegen
 
     try:
@@ -252,7 +265,7 @@ def fastcall_module():
     key = _FASTCALL.read_bytes() + " ".join([sys.version, np.__version__, cc, *flags,
                                              *include]).encode()
     folder = _cache.cache_dir() / f"fastcall-{hashlib.sha256(key).hexdigest()[:16]}"
-    library = folder / ("_fastcall" + sysconfig.get_config_var("EXT_SUFFIX"))
+    library = folder / ("_fastcall" + importlib.machinery.EXTENSION_SUFFIXES[0])
     if not library.exists() or _cache.damage(library):
         folder.mkdir(parents=True, exist_ok=True)
         staged = _cache.staging(library)
