@@ -58,9 +58,6 @@ class Claim:
     ``quick=False`` marks a criterion that holds for the paper's setting only: a quick run
     (shorter runs, fewer cases) reports it as not checked.
 
-    Examples
-    --------
-
     Parameters
     ----------
     claim : str
