@@ -369,7 +369,8 @@ def time_c(function: ca.Function, inputs, inner: int = 1, repeats: int = 21,
     if not exe.exists() or exe.stat().st_mtime < harness.stat().st_mtime:
         staged = _cache.staging(exe)
         cc = find_compiler()
-        flags = [f for f in compile_flags(cc) if f not in ("-fPIC", "-shared")]
+        size = lib.c_file.stat().st_size + lib.header.stat().st_size  # as build() keyed it
+        flags = [f for f in compile_flags(cc, source_bytes=size) if f not in ("-fPIC", "-shared")]
         cmd = [cc, *flags, str(harness), str(lib.c_file), "-o", str(staged), "-lm"]
         try:
             proc = subprocess.run(cmd, capture_output=True, text=True)
