@@ -19,6 +19,7 @@ differentiation; :mod:`symse3.ocp.robot` builds its own from compiled per-point 
 
 from __future__ import annotations
 
+import abc
 import functools
 from dataclasses import dataclass
 
@@ -103,27 +104,28 @@ class Layout:
         return ca.reshape(p[:n], self.nps, self.N), p[n:]
 
 
-class Model:
-    """A stage problem's derivative blocks (module docstring), on MX arguments."""
+class Model(abc.ABC):
+    """A stage problem's derivative blocks (module docstring), on MX arguments: the interface
+    that :class:`SXModel` and the robot's model implement."""
 
     layout: Layout
 
+    @abc.abstractmethod
     def stage(self, x, u, p) -> dict:
         """The :data:`STAGE_BLOCKS` of all stages: x, u (nx | nu, N), p (nps, N)."""
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def stage_hessian(self, x, u, p, lam_f, lam_c, sigma):
         """H (nxu, nxu N) of ``sigma l + lam_f^T f + lam_c^T c`` for multipliers lam_f
         (nx, N), lam_c (ng, N)."""
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def terminal(self, x, p) -> dict:
         """The :data:`TERMINAL_BLOCKS` at x_N."""
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def terminal_hessian(self, x, p, lam, sigma):
         """H (nx, nx) of ``sigma l + lam^T c`` at x_N."""
-        raise NotImplementedError
 
 
 @dataclass(frozen=True)

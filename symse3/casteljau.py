@@ -66,6 +66,22 @@ _MAX_ANGLE = math.pi - 1e-6
 # Relative tolerance on the time domain for numeric evaluation.
 _DOMAIN_TOL = 1e-12
 
+
+def _checked_times(t, lo: float, hi: float, what: str) -> np.ndarray:
+    """t as a float array within [lo, hi] (up to a relative rounding tolerance); ValueError
+    for non-numbers, non-finite times or times outside."""
+    try:
+        ts = np.asarray(t, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"t: expected a float or an array of times, got {t!r}") from err
+    if not np.all(np.isfinite(ts)):
+        raise ValueError(f"t: expected finite times, got {t!r}")
+    tol = _DOMAIN_TOL * max(1.0, abs(lo), abs(hi))
+    if ts.size and (ts.min() < lo - tol or ts.max() > hi + tol):
+        raise ValueError(f"t: the {what} is defined on [{lo}, {hi}], got times in "
+                         f"[{ts.min()}, {ts.max()}]")
+    return ts
+
 # Layout of the control vector of one cubic segment (see _controls).
 _NCTRL = {"screw": 4 * 12 + 3 * 6, "double_geodesic": 4 * 12 + 3 * 3}
 
@@ -381,16 +397,7 @@ class Curve:
         if self.params:
             raise ValueError("the boundary data of this curve are symbolic: evaluate it at a "
                              "symbol t, or call curve.function with values for curve.params")
-        try:
-            ts = np.asarray(t, dtype=float)
-        except (TypeError, ValueError) as err:
-            raise ValueError(f"t: expected a float or an array of times, got {t!r}") from err
-        if not np.all(np.isfinite(ts)):
-            raise ValueError(f"t: expected finite times, got {t!r}")
-        tol = _DOMAIN_TOL * max(1.0, abs(self.t0) + self.T)
-        if ts.size and (ts.min() < self.t0 - tol or ts.max() > self.t0 + self.T + tol):
-            raise ValueError(f"t: the curve is defined on [{self.t0}, {self.t0 + self.T}], got "
-                             f"times in [{ts.min()}, {ts.max()}]")
+        ts = _checked_times(t, self.t0, self.t0 + self.T, "curve")
         tt = ts.reshape(-1)
         n = tt.size
         starts, durations, ctrl = self._segments
@@ -673,16 +680,7 @@ class SampledCurve:
     twists: np.ndarray
 
     def _index(self, t):
-        try:
-            ts = np.asarray(t, dtype=float)
-        except (TypeError, ValueError) as err:
-            raise ValueError(f"t: expected a float or an array of times, got {t!r}") from err
-        if not np.all(np.isfinite(ts)):
-            raise ValueError(f"t: expected finite times, got {t!r}")
-        lo, hi = self.times[0], self.times[-1]
-        tol = _DOMAIN_TOL * max(1.0, abs(lo), abs(hi))
-        if ts.size and (ts.min() < lo - tol or ts.max() > hi + tol):
-            raise ValueError(f"t: the sampled curve is defined on [{lo}, {hi}]")
+        ts = _checked_times(t, self.times[0], self.times[-1], "sampled curve")
         k = np.clip(np.searchsorted(self.times, ts, side="right") - 1, 0, len(self.twists) - 1)
         return ts, k
 
