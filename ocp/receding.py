@@ -129,10 +129,9 @@ def run(planner: str = "ocp", target: CircleTarget | None = None, duration: floa
         x = states[:, -1]
     times = dt * np.arange(len(qs))
     q, dq = np.array(qs), np.array(dqs)
-    ee = np.array(robot.function("fk").map(len(q))(q.T)).reshape(4, len(q), 4).transpose(1, 0, 2)
+    ee = robot.fk(q)                                             # one batch
     goal = np.array([target.pose(t) for t in times])
-    rel = np.einsum("nji,njk->nik", goal[:, :3, :3], ee[:, :3, :3])
-    angle = np.arccos(np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0))
+    angle = so3.angle(np.einsum("nji,njk->nik", goal[:, :3, :3], ee[:, :3, :3]))
     return {"planner": planner, "times": times, "q": q, "dq": dq, "ee": ee, "goal": goal,
             "distance": np.linalg.norm(ee[:, :3, 3] - goal[:, :3, 3], axis=1), "angle": angle,
             "J": _executed_cost(robot, metric, q, dq, dt),
@@ -143,9 +142,8 @@ def run(planner: str = "ocp", target: CircleTarget | None = None, duration: floa
 
 def _executed_cost(robot, metric, q, dq, dt) -> float:
     """``int U^T M U dt`` of the simulated end effector (trapezoidal over the 1 kHz samples)."""
-    X = np.einsum("nij,nj->ni", np.array(robot.function("jacobian").map(len(q))(q.T)).reshape(
-        6, len(q), -1).transpose(1, 0, 2), dq)
+    X = np.einsum("nij,nj->ni", robot.jacobian(q), dq)
     Xdot = np.gradient(X, dt, axis=0)
-    U = np.array(metric.function("covariant_acceleration").map(len(q))(X.T, Xdot.T)).T
+    U = metric.covariant_acceleration(X, Xdot)
     values = np.einsum("ni,ij,nj->n", U, metric.M, U)
     return float(dt * (values.sum() - 0.5 * (values[0] + values[-1])))
