@@ -69,8 +69,8 @@ def solve_reference(solver, case):
     return t, float(sol["f"]), solver.stats()["iter_count"]
 
 
-def _aba_unit(repeats: int = 15) -> float:
-    """Median seconds of 1,000 calls of pin.aba from Python on the mobile manipulator."""
+def _aba_unit():
+    """A function running 1,000 calls of pin.aba from Python on the mobile manipulator."""
     import pinocchio as pin
 
     from symse3.robot import mobile_manipulator
@@ -85,7 +85,7 @@ def _aba_unit(repeats: int = 15) -> float:
         for q, v, tau in states:
             pin.aba(model, data, q, v, tau)
 
-    return statistics.median(timed(unit)[0] for _ in range(repeats))
+    return unit
 
 
 def _moved(g, rng, size=0.01):
@@ -134,6 +134,22 @@ def _fatrop(data, costs):
     return statistics.median(times), max(errs)
 
 
+def _rounds(variants: dict, goals) -> dict:
+    """Each variant ``name -> fn(goal)`` timed once per goal, the variants one after the other
+    in every round (interleaved, so a change of the machine's load affects all of them):
+    ``name -> [(seconds, result), ...]``."""
+    out = {name: [] for name in variants}
+    for g in goals:
+        for name, fn in variants.items():
+            out[name].append(timed(fn, g))
+    return out
+
+
+def _ratio(rows, a: str, b: str) -> float:
+    """The median over the rounds of time(a) / time(b)."""
+    return statistics.median(ta / tb for (ta, _), (tb, _) in zip(rows[a], rows[b], strict=True))
+
+
 def fast_paths(quick: bool) -> None:
     """The re-solve section of the module docstring."""
     from symse3 import sim
@@ -148,70 +164,82 @@ def fast_paths(quick: bool) -> None:
     goals = [base[2]]
     for _ in range(n_moves):
         goals.append(_moved(goals[-1], rng))
-    ipopt = [timed(solve_spline, base[0], base[1], g, base[3], N=N) for g in goals[1:]]
     planner = Planner(N=N)
     cold, first = timed(planner.solve, base[0], base[1], goals[0], base[3], 1.0)
-    warm, previous = [], first
-    for g in goals[1:]:
-        warm.append(timed(planner.solve, base[0], base[1], g, base[3], 1.0) + (previous,))
-        previous = warm[-1][1]
-    # IPOPT from the previous solution: the same branch of optima (with large rotations the
-    # problem has several local minima, and De Casteljau's warm start may pick another)
-    same = [timed(solve_spline, base[0], base[1], g, base[3], N=N, warm_start=prev)
-            for g, (_, _, prev) in zip(goals[1:], warm, strict=True)]
-    err = max(abs(r.cost - i.cost) / i.cost for (_, r, _), (_, i) in zip(warm, same,
-                                                                          strict=True))
-    t_ipopt = statistics.median(t for t, _ in ipopt)
-    t_same = statistics.median(t for t, _ in same)
-    t_warm = statistics.median(t for t, _, _ in warm)
-    chords = statistics.median(r.stats["chord_steps"] for _, r, _ in warm)
+    previous = {"planner": first}
+
+    def plan(g):
+        previous["planner"] = planner.solve(base[0], base[1], g, base[3], 1.0)
+        return previous["planner"]
+
+    # IPOPT from the Planner's previous solution: the same branch of optima (with large
+    # rotations the problem has several local minima, and De Casteljau's warm start may pick
+    # another)
+    rows = _rounds({
+        "aba": lambda g: aba(),
+        "ipopt": lambda g: solve_spline(base[0], base[1], g, base[3], N=N),
+        "same": lambda g: solve_spline(base[0], base[1], g, base[3], N=N,
+                                       warm_start=previous["planner"]),
+        "planner": plan}, goals[1:])
+    err = max(abs(r.cost - i.cost) / i.cost
+              for (_, r), (_, i) in zip(rows["planner"], rows["same"], strict=True))
+    med = {k: statistics.median(t for t, _ in v) for k, v in rows.items()}
+    chords = statistics.median(r.stats["chord_steps"] for _, r in rows["planner"])
     load = os.getloadavg()[0]
     print(f"\nRe-solves, N = {N}, M_dg, the goal moved by 0.01 (rad, m) between calls "
-          f"({n_moves} calls), load average {load:.2f} on {os.cpu_count()} cores")
+          f"({n_moves} rounds, the variants interleaved), load average {load:.2f} on "
+          f"{os.cpu_count()} cores")
     print(f"{'variant':<52s} {'median [s]':>11s} {'vs IPOPT':>9s} {'vs 1000 aba':>12s}")
-    rows = [("1,000 calls of pin.aba (the unit)", aba),
-            ("solve_spline, NLP reused (IPOPT)", t_ipopt),
-            ("solve_spline from the previous solution (IPOPT)", t_same),
-            (f"Planner.solve, warm ({chords:.0f} chord steps)", t_warm),
-            (f"Planner.solve, first call ({first.stats['iterations']} steps)", cold)]
+    table = [("1,000 calls of pin.aba (the unit)", med["aba"]),
+             ("solve_spline, NLP reused (IPOPT)", med["ipopt"]),
+             ("solve_spline from the previous solution (IPOPT)", med["same"]),
+             (f"Planner.solve, warm ({chords:.0f} chord steps)", med["planner"]),
+             (f"Planner.solve, first call ({first.stats['iterations']} steps)", cold)]
     fat = _fatrop(cases(3), [solve_spline(*c, N=N).cost for c in cases(3)])
     if fat is not None:
-        rows.append(("fatrop on the stage NLP, from the optimum", fat[0]))
-    for name, t in rows:
-        print(f"{name:<52s} {t:11.5f} {t_ipopt / t:9.1f} {t / aba:12.2f}")
+        table.append(("fatrop on the stage NLP, from the optimum", fat[0]))
+    for name, t in table:
+        print(f"{name:<52s} {t:11.5f} {med['ipopt'] / t:9.1f} {t / med['aba']:12.2f}")
     print(f"Planner vs IPOPT from the previous solution: largest relative difference in J "
-          f"{err:.1e}"
-          + (f"; fatrop {fat[1]:.1e}" if fat else ""))
-    print(f"targets: IPOPT / Planner = {t_ipopt / t_warm:.1f} (>= 10), Planner / 1000 aba = "
-          f"{t_warm / aba:.2f} (<= 2)")
+          f"{err:.1e}" + (f"; fatrop {fat[1]:.1e}" if fat else ""))
+    print(f"targets (medians of the per-round ratios): IPOPT / Planner = "
+          f"{_ratio(rows, 'ipopt', 'planner'):.1f} (>= 10), Planner / 1000 aba = "
+          f"{_ratio(rows, 'planner', 'aba'):.2f} (<= 2)")
 
     robot = mobile_manipulator()
     ref = sim.paper_reference(robot)
     gf, Xf = ref.pose(ref.T), ref.twist(ref.T)
     moves = [gf]
-    for _ in range(3 if quick else 8):
+    for _ in range(4 if quick else 12):
         moves.append(_moved(moves[-1], rng, 0.005))
     t_cold, motion = timed(solve_robot_motion, robot, sim.PAPER_Q0, gf, 6.0, Xf=Xf)
-    own = []
-    for g in moves[1:]:
-        t, motion = timed(solve_robot_motion, robot, sim.PAPER_Q0, g, 6.0, Xf=Xf,
-                          warm_start=motion)
-        own.append((t, motion))
+    last = {"own": motion}
+
+    def own(g):
+        last["own"] = solve_robot_motion(robot, sim.PAPER_Q0, g, 6.0, Xf=Xf,
+                                         warm_start=last["own"])
+        return last["own"]
+
     rp = RobotPlanner(robot, N=60)
     rp.solve(sim.PAPER_Q0, gf, 6.0, Xf=Xf)
-    fast = [timed(rp.solve, sim.PAPER_Q0, g, 6.0, Xf=Xf) for g in moves[1:]]
-    err = max(abs(f.J - o.J) / o.J for (_, f), (_, o) in zip(fast, own, strict=True))
-    t_own, t_fast = statistics.median(t for t, _ in own), statistics.median(t for t, _ in fast)
-    its = statistics.median(m.stats["iterations"] for _, m in fast)
-    solvers = {m.stats["solver"] for _, m in fast}
+    rows = _rounds({"own": own, "fast": lambda g: rp.solve(sim.PAPER_Q0, g, 6.0, Xf=Xf)},
+                   moves[1:])
+    err = max(abs(f.J - o.J) / o.J for (_, f), (_, o) in zip(rows["fast"], rows["own"],
+                                                              strict=True))
+    t_own = statistics.median(t for t, _ in rows["own"])
+    t_fast = statistics.median(t for t, _ in rows["fast"])
+    its = statistics.median(m.stats["iterations"] for _, m in rows["fast"])
+    solvers = {m.stats["solver"] for _, m in rows["fast"]}
     print(f"\nsolve_robot_motion, the paper robot, T = 6 s, N = 60, the goal moved by 0.005 "
-          f"between calls ({len(moves) - 1} calls), load average {os.getloadavg()[0]:.2f}")
+          f"between calls ({len(moves) - 1} rounds, interleaved), load average "
+          f"{os.getloadavg()[0]:.2f}")
     for name, t in (("solve_robot_motion, cold (IPOPT)", t_cold),
                     ("solve_robot_motion, warm (IPOPT, its own path)", t_own),
                     (f"RobotPlanner.solve, warm ({its:.0f} interior-point iterations)", t_fast)):
         print(f"{name:<60s} {t:9.4f} {t_own / t:9.1f}")
     print(f"RobotPlanner vs IPOPT: largest relative difference in J {err:.1e}; solvers used "
-          f"{sorted(solvers)}; target IPOPT / RobotPlanner = {t_own / t_fast:.1f} (>= 5)")
+          f"{sorted(solvers)}; target IPOPT / RobotPlanner = {_ratio(rows, 'own', 'fast'):.1f} "
+          f"(median of the per-round ratios, >= 5)")
 
 
 def main():

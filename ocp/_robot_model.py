@@ -73,9 +73,10 @@ def _cost_functions(robot):
 
 
 def _torque_functions(robot):
-    """``torque_point(x, u, s) -> (tau, tau_xu)``, ``torque_point_hessian(x, u, s, lam)`` and
-    ``torque_point_along(x, u, s) -> (tau, d tau/ds, d^2 tau/ds^2)``: the inverse dynamics
-    (eq. 22) at local time s, its derivatives, and the Hessian of ``lam^T tau``."""
+    """``torque_point(x, u, s) -> (tau, tau_xu)``, ``torque_point_hessian(x, u, s, lam)``,
+    ``torque_point_along(x, u, s) -> (tau, d tau/ds, d^2 tau/ds^2)`` and
+    ``torque_point_value(x, u, s) -> tau``: the inverse dynamics (eq. 22) at local time s, its
+    derivatives, and the Hessian of ``lam^T tau``."""
     n = robot.nq
     x, u, s, y, P = _point_state(n)
     Y, lam = ca.SX.sym("y", 3 * n), ca.SX.sym("lam", n)
@@ -91,7 +92,8 @@ def _torque_functions(robot):
             ca.Function(f"{name}_hessian", [x, u, s, lam], [ca.densify(P.T @ H_of(y, lam) @ P)],
                         ["x", "u", "s", "lam"], ["H"]),
             ca.Function(f"{name}_along", [x, u, s], [tau, d1, ca.jacobian(d1, s)],
-                        ["x", "u", "s"], ["tau", "dtau", "ddtau"]))
+                        ["x", "u", "s"], ["tau", "dtau", "ddtau"]),
+            ca.Function(f"{name}_value", [x, u, s], [tau], ["x", "u", "s"], ["tau"]))
 
 
 @functools.cache
@@ -100,9 +102,9 @@ def point_functions(robot, compiled: bool = True) -> dict[str, ca.Function]:
     (``compiled``; CasADi's virtual machine, same results, when there is no C compiler), or as
     SX functions (to be generated with a larger function that calls them)."""
     cost, cost_h = _cost_functions(robot)
-    torque, torque_h, along = _torque_functions(robot)
+    torque, torque_h, along, value = _torque_functions(robot)
     functions = {"cost": cost, "cost_hessian": cost_h, "torque": torque,
-                 "torque_hessian": torque_h, "torque_along": along}
+                 "torque_hessian": torque_h, "torque_along": along, "torque_value": value}
     if not compiled:
         return functions
     try:
@@ -110,10 +112,13 @@ def point_functions(robot, compiled: bool = True) -> dict[str, ca.Function]:
     except codegen.CompilerNotFound:
         warnings.warn("no C compiler: the robot motion problem runs in CasADi's virtual "
                       "machine (slower)", RuntimeWarning, stacklevel=2)
-        return {**functions, "torque_along_batch": _numeric._VirtualMachine(along)}
-    # the torque between grid points, sampled after every solve: one C loop over the samples
+        return {**functions, "torque_along_batch": _numeric._VirtualMachine(along),
+                "torque_value_batch": _numeric._VirtualMachine(value)}
+    # the torque between grid points, sampled after every solve (values) and polished near the
+    # limits (derivatives along the interval): one C loop over the samples each
     return {**{key: lib[f.name()] for key, f in functions.items()},
-            "torque_along_batch": codegen.BatchFunction(lib.library, along)}
+            "torque_along_batch": codegen.BatchFunction(lib.library, along),
+            "torque_value_batch": codegen.BatchFunction(lib.library, value)}
 
 
 def _bernstein(x, u, h, n):
@@ -164,7 +169,7 @@ class RobotModel(_stages.Model):
 
     def __init__(self, robot, N: int, metric: _metric.Metric, limits: bool,
                  compiled: bool = True):
-        self.robot, self.limits = robot, limits
+        self.robot, self.limits, self.compiled = robot, limits, compiled
         self.layout = layout(robot, N, limits)
         self.M = np.asarray(metric.M, dtype=float).ravel(order="F")
         self.Minv = np.linalg.inv(metric.M).ravel(order="F")
@@ -177,7 +182,43 @@ class RobotModel(_stages.Model):
         c, w = _stages.gauss_legendre(QUADRATURE)
         return [(cj * h, wj * h) for cj, wj in zip(c, w, strict=True)]
 
+    @functools.cached_property
+    def _stage_functions(self) -> tuple[ca.Function, ca.Function]:
+        """One stage's first-order blocks ``(x, u, p) -> (l, l_xu, f, f_xu, c, c_xu)`` and its
+        Hessian ``(x, u, p, lam_f, lam_c, sigma) -> H``, mapped over the stages: every block of
+        a stage is assembled next to its points, so the generated code never rearranges the
+        blocks of all stages (vertcat of (., nxu N) matrices is a transpose in CasADi)."""
+        n, L = self.robot.nq, self.layout
+        x, u, p = ca.MX.sym("x", L.nx), ca.MX.sym("u", L.nu), ca.MX.sym("p", L.nps)
+        h, eps = p[0], p[1]
+        f, f_xu, b, b_xu = _linear_functions(n, self.limits)(x, u, h)
+        l, l_xu = 0, 0
+        for s, w in self._quadrature(h):
+            c, g = self.points["cost"](x, u, s, w, eps, self.M, self.Minv)
+            l, l_xu = l + c, l_xu + g
+        c, c_xu = ca.MX(0, 1), ca.MX(0, L.nxu)
+        if self.limits:
+            taus = [self.points["torque"](x, u, s * h) for s in CHECKS]
+            c = ca.vertcat(b, *[t[0] for t in taus])
+            c_xu = ca.vertcat(b_xu, *[t[1] for t in taus])
+        first = ca.Function("robot_stage", [x, u, p], [l, l_xu, f, f_xu, c, c_xu],
+                            ["x", "u", "p"], list(_stages.STAGE_BLOCKS))
+        lam_f, lam_c, sigma = ca.MX.sym("lam_f", L.nx), ca.MX.sym("lam_c", L.ng), \
+            ca.MX.sym("sigma")
+        H = 0
+        for s, w in self._quadrature(h):
+            H += self.points["cost_hessian"](x, u, s, w * sigma, eps, self.M, self.Minv)
+        if self.limits:
+            for i, s in enumerate(CHECKS):
+                H += self.points["torque_hessian"](x, u, s * h,
+                                                   lam_c[3 * n + i * n:3 * n + (i + 1) * n])
+        hessian = ca.Function("robot_stage_hessian", [x, u, p, lam_f, lam_c, sigma], [H])
+        return first.map(L.N), hessian.map(L.N)
+
     def stage(self, x, u, p) -> dict:
+        if not self.compiled:
+            return dict(zip(_stages.STAGE_BLOCKS, self._stage_functions[0](x, u, p),
+                            strict=True))
         N, n = self.layout.N, self.robot.nq
         h, eps = p[0, :], p[1, :]
         f, f_xu, b, b_xu = _linear_functions(n, self.limits).map(N)(x, u, h)
@@ -196,6 +237,8 @@ class RobotModel(_stages.Model):
         return out
 
     def stage_hessian(self, x, u, p, lam_f, lam_c, sigma):
+        if not self.compiled:
+            return self._stage_functions[1](x, u, p, lam_f, lam_c, sigma)
         N, n = self.layout.N, self.robot.nq
         h, eps = p[0, :], p[1, :]
         cost_h = self.points["cost_hessian"].map(N)

@@ -1,5 +1,6 @@
-"""A primal-dual interior-point method for stage problems, its Newton systems solved by the
-Riccati recursion of :mod:`symse3.ocp.riccati` in generated C.
+"""A primal-dual interior-point method for stage problems: each iteration is ONE generated C
+function (the model's derivative blocks, the residuals, Mehrotra's predictor-corrector step with
+the Riccati recursion of :mod:`symse3.ocp.riccati`, the step sizes and the update).
 
 The problem is a :class:`symse3.ocp._stages.Model` with bounds: every inequality is a row
 ``lo <= c <= hi`` of the stage constraints (the model's path rows, then chosen components of
@@ -20,6 +21,12 @@ step (``sigma mu - ds_aff dz_aff`` in place of mu) from the same factorisation b
 of :mod:`symse3.ocp.riccati`. Steps are cut by the fraction-to-boundary rule (tau = 0.995). There is
 no line search: the method is for re-solving from a nearby solution (the caller falls back to
 IPOPT when it does not converge).
+
+Everything between two convergence tests is generated C: Python only tests the residuals the
+iteration returns and raises the regularisation when a factorisation fails. Bounds and duals
+travel packed, four rows per inequality group: ``(lo, hi, has lo, has hi)`` and
+``(s_l, s_u, z_l, z_u)`` (a missing bound has s = 1 and z = 0, so every expression is a masked
+product, never a branch).
 """
 
 from __future__ import annotations
@@ -27,86 +34,51 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from symse3._threads import PerThread
 from symse3.ocp import _stages, riccati
 
 _TAU = 0.995
+#: The names of the packed duals (rows of ``Ds``, ``Dt``) and bounds (rows of ``Bs``, ``Bt``).
+_DUALS, _BOUND_ROWS = ("sl", "su", "zl", "zu"), ("lo", "hi", "ml", "mh")
+#: Regularisations tried in turn when a factorisation fails (its step is not finite).
+_DELTAS = (0.0, *(10.0 ** k for k in range(-8, -1)))
 
 
 class InteriorPoint:
     """The interior-point iteration for one stage model (module docstring).
 
-    ``n_eq``: the first n_eq terminal rows are equalities (via the Riccati recursion), the rest
-    inequalities; ``stage_bounds``, ``terminal_bounds``: indices of x_k (x_N) components with
-    bounds; ``free``: 1 for the components of x_0 that may move. ``rho``: the augmented term of
-    the terminal equalities (:mod:`symse3.ocp.riccati`).
+    ``model``: built for code generation (its per-point functions SX, so the iteration is
+    generated as a whole); ``n_eq``: the first n_eq terminal rows are equalities (via the Riccati
+    recursion), the rest inequalities; ``stage_bounds``, ``terminal_bounds``: indices of x_k
+    (x_N) components with bounds; ``free``: 1 for the components of x_0 that may move.
+    ``rho``: the augmented term of the terminal equalities (:mod:`symse3.ocp.riccati`).
     """
 
     def __init__(self, model: _stages.Model, n_eq: int, stage_bounds, terminal_bounds, free,
-                 name: str, rho: float = 1e2, blocks_model: _stages.Model | None = None):
+                 name: str, rho: float = 1e2):
         L = self.layout = model.layout
         self.n_eq, self.rho, self.free = n_eq, rho, np.asarray(free, dtype=float)
         self.sb, self.tb = np.asarray(stage_bounds, int), np.asarray(terminal_bounds, int)
         self.m_s = L.ng + len(self.sb)                  # inequality rows per stage
         self.m_t = L.nt - n_eq + len(self.tb)           # terminal inequality rows
-        # the model's blocks: generated to C with the step (``blocks_model``, the same model
-        # built for code generation), or in the virtual machine through a FunctionBuffer
-        blocks = _blocks_function(blocks_model or model)
-        if blocks_model is not None:
-            self._blocks = riccati.compiled([blocks], f"{name}_ip_blocks_{L.N}")[0]
-        else:
-            self._blocks = _BufferedFunction(blocks)
-        F_sp, J_sp = self._sparsity(model)
-        self._factor, self._resolve = riccati.compiled(
-            list(_step_functions(L, n_eq, self.m_s, self.m_t, F_sp, J_sp)),
-            f"{name}_ip_{L.N}")
+        self._iterate = riccati.compiled([_iteration(model, n_eq, self.sb, self.tb)],
+                                         f"{name}_ip_{L.N}")[0]
 
-    def _sparsity(self, model):
-        """The block patterns of [A B] and of the stage inequality rows (the zeros are
-        skipped in the generated code)."""
-        L = model.layout
-        X, U = ca.MX.sym("X", L.nx, L.N), ca.MX.sym("U", L.nu, L.N)
-        S = model.stage(X, U, ca.MX.sym("P", L.nps, L.N))
-        sel = ca.DM.zeros(len(self.sb), L.nxu)
-        for i, j in enumerate(self.sb):
-            sel[i, int(j)] = 1.0
-        rows = [ca.DM(_stages.blocks(S["c_xu"], L.nxu, L.N)[1], 1)] if L.ng else []
-        J_sp = ca.sparsify(ca.vertcat(*rows, sel)).sparsity() if self.m_s else \
-            ca.Sparsity(0, L.nxu)
-        return _stages.blocks(S["f_xu"], L.nxu, L.N)[1], J_sp
+    # -- duals ------------------------------------------------------------------------------
 
-    # -- rows -------------------------------------------------------------------------------
-
-    def _rows(self, b):
-        """Stage inequality rows (m_s, N) and their Jacobians (m_s, nxu N), terminal rows
-        (m_t,) and theirs (m_t, nx)."""
-        L, N = self.layout, self.layout.N
-        sel = np.zeros((len(self.sb), L.nxu))
-        sel[np.arange(len(self.sb)), self.sb] = 1.0
-        cs = np.vstack([b["c"], b["X"][self.sb, :N]])
-        Js = np.vstack([b["c_xu"], np.tile(sel, (1, N))])
-        selt = np.zeros((len(self.tb), L.nx))
-        selt[np.arange(len(self.tb)), self.tb] = 1.0
-        ct = np.concatenate([b["cN"].ravel()[self.n_eq:], b["X"][self.tb, N]])
-        Jt = np.vstack([b["cN_x"][self.n_eq:], selt])
-        return cs, Js, ct, Jt
-
-    def _evaluate(self, X, U, P, pt, duals):
-        """The model's blocks at (X, U) with the multipliers of ``duals``."""
+    def _rows(self, X, U, P, pt):
+        """The inequality rows at (X, U): stage (m_s, N) and terminal (m_t,)."""
         L = self.layout
-        lam, nu = duals["lam"], duals["nu"]
-        zs = (duals["zu_s"] - duals["zl_s"])[:L.ng]
-        zt = np.concatenate([nu, (duals["zu_t"] - duals["zl_t"])[:L.nt - self.n_eq]])
-        out = self._blocks(X, U, P, pt, lam, zs, zt)
-        b = dict(zip(_BLOCKS, out, strict=True))
-        b.update(X=X, U=U)
-        return b
+        Bs, Bt = np.zeros((4 * self.m_s, L.N)), np.zeros(4 * self.m_t)
+        Ds, Dt = _pack_duals(self._empty_duals(), Bs, Bt, self.m_s, self.m_t)
+        out = self._call(X, U, P, pt, np.zeros((L.nx, L.N)), np.zeros(self.n_eq), Ds, Dt, Bs,
+                         Bt, 0.0, 0.0)
+        return out["cs"], out["ct"].ravel()
 
     def _empty_duals(self) -> dict:
         L = self.layout
         return {"lam": np.zeros((L.nx, L.N)), "nu": np.zeros(self.n_eq),
                 **{f"{v}_{k}": np.zeros((self.m_s, L.N) if k == "s" else self.m_t)
-                   for v in ("sl", "su", "zl", "zu") for k in ("s", "t")}}
+                   for v in _DUALS for k in ("s", "t")}}
 
     def duals(self, X, U, P, pt, bounds, mu: float, floor: float = 1e-2, lam=None, nu=None,
               zs=None, zt=None) -> dict:
@@ -115,7 +87,7 @@ class InteriorPoint:
         (m_s, N), ``zt`` (m_t,) (positive: the upper bound) and at least mu / s; ``lam``, ``nu``
         (default zero) for the equalities."""
         empty = self._empty_duals()
-        cs, _, ct, _ = self._rows(self._evaluate(X, U, P, pt, empty))
+        cs, ct = self._rows(X, U, P, pt)
         out = {"lam": empty["lam"] if lam is None else np.array(lam, dtype=float),
                "nu": empty["nu"] if nu is None else np.array(nu, dtype=float)}
         for key, c, z in (("s", cs, zs), ("t", ct, zt)):
@@ -135,6 +107,11 @@ class InteriorPoint:
 
     # -- the iteration ----------------------------------------------------------------------
 
+    def _call(self, X, U, P, pt, lam, nu, Ds, Dt, Bs, Bt, delta, mu_min) -> dict:
+        out = self._iterate(X, U, P, pt, lam, nu, Ds, Dt, Bs, Bt, self.free, self.rho, delta,
+                            mu_min)
+        return dict(zip(_OUTPUTS, out, strict=True))
+
     def solve(self, X, U, P, pt, lo_s, hi_s, lo_t, hi_t, duals=None, tol: float = 1e-9,
               max_iter: int = 60, mu0: float = 1e-1, log: list | None = None,
               tol_dual: float = 1e-7, tol_complementarity: float = 1e-11,
@@ -152,117 +129,68 @@ class InteriorPoint:
         else:
             duals = _recentred({k: np.array(v, dtype=float) for k, v in duals.items()}, bounds,
                                mu_warm)
-        mu = _mean_complementarity(duals, bounds)
-        tol_c = tol_complementarity
-        it, converged, res = 0, False, {}
+        Bs, Bt = _pack_bounds(bounds)
+        Ds, Dt = _pack_duals(duals, Bs, Bt, self.m_s, self.m_t)
+        lam, nu = duals["lam"], duals["nu"]
+        mu_min = tol_complementarity / 10
+        it, converged, res, mu = 0, False, {}, np.nan
         for it in range(max_iter + 1):
-            b = self._evaluate(X, U, P, pt, duals)
-            rows = self._rows(b)
-            res = self._residuals(b, duals, rows, bounds, mu)
-            if log is not None:
-                log.append({k: res[k] for k in ("primal", "dual", "complementarity")} | {"mu": mu})
-            if res["primal"] <= tol and res["dual"] <= tol_dual and res["complementarity"] <= tol_c:
-                converged = True
+            for delta in _DELTAS:
+                out = self._call(X, U, P, pt, lam, nu, Ds, Dt, Bs, Bt, delta, mu_min)
+                if delta == 0.0:                   # the residuals at (X, U): the same each try
+                    primal, dual, comp, mu_now = out["residuals"].ravel()
+                    res = {"primal": primal, "dual": dual, "complementarity": comp}
+                    cost = out["cost"].item()
+                    if log is not None:
+                        log.append(res | {"mu": mu_now})
+                    converged = primal <= tol and dual <= tol_dual and comp <= tol_complementarity
+                    if converged or it == max_iter:
+                        break
+                if np.isfinite(out["finite"].item()):
+                    break
+            if converged or it == max_iter or not np.isfinite(out["finite"].item()):
                 break
-            if it == max_iter:
-                break
-            step, mu = self._newton(b, duals, rows, bounds, res, tol_c / 10)
-            if step is None:
-                break
-            X, U, duals = _update(X, U, duals, step, bounds)
-        return {"X": X, "U": U, "duals": duals, "converged": converged, "iterations": it,
-                "cost": float(np.sum(b["l"]) + np.sum(b["lN"])), "residuals": res, "mu": mu}
-
-    def _residuals(self, b, duals, rows, bounds, mu) -> dict:
-        """Primal and dual infeasibility, complementarity (and its distance to mu)."""
-        L, N = self.layout, self.layout.N
-        cs, Js, ct, Jt = rows
-        gaps = b["f"] - b["X"][:, 1:]
-        eq = b["cN"].ravel()[:self.n_eq]
-        out = {"gaps": gaps, "eq": eq}
-        primal = [np.abs(gaps).max(), np.abs(eq).max() if eq.size else 0.0]
-        comp = [0.0]
-        for key, c in (("s", cs), ("t", ct)):
-            lo, hi, ml, mh = bounds[key]
-            sl, su, zl, zu = (duals[f"{v}_{key}"] for v in ("sl", "su", "zl", "zu"))
-            rl, ru = np.where(ml, c - sl - lo, 0.0), np.where(mh, c + su - hi, 0.0)
-            out.update({f"rl_{key}": rl, f"ru_{key}": ru})
-            primal += [np.abs(rl).max(initial=0.0), np.abs(ru).max(initial=0.0)]
-            for s, z, m in ((sl, zl, ml), (su, zu, mh)):
-                comp.append(np.abs(np.where(m, s * z, 0.0)).max(initial=0.0))
-        # stationarity of the Lagrangian in (x_k, u_k) and x_N
-        lam = duals["lam"]
-        F3 = b["f_xu"].reshape(L.nx, N, L.nxu)
-        J3 = Js.reshape(self.m_s, N, L.nxu)
-        zs = duals["zu_s"] - duals["zl_s"]
-        stat = b["l_xu"] + np.einsum("xki,xk->ik", F3, lam) + np.einsum("mki,mk->ik", J3, zs)
-        stat[:L.nx, 1:] -= lam[:, :-1]
-        stat[:L.nx, 0] *= self.free
-        zt = duals["zu_t"] - duals["zl_t"]
-        statN = (b["lN_x"].ravel() - lam[:, -1] + b["cN_x"][:self.n_eq].T @ duals["nu"]
-                 + Jt.T @ zt)
-        out.update(primal=max(primal), dual=max(np.abs(stat).max(), np.abs(statN).max()),
-                   complementarity=max(comp))
-        return out
-
-    def _newton(self, b, duals, rows, bounds, res, mu_min):
-        """Mehrotra's predictor-corrector step (one factorisation, two solves) and the mean
-        complementarity it aims at; (None, mu) if the factorisation fails even regularised."""
-        cs, Js, ct, Jt = rows
-        mu = _mean_complementarity(duals, bounds)
-        pairs = {}
-        for key in ("s", "t"):
-            lo, hi, ml, mh = bounds[key]
-            sl, su, zl, zu = (duals[f"{v}_{key}"] for v in ("sl", "su", "zl", "zu"))
-            sl, su = np.where(ml, sl, 1.0), np.where(mh, su, 1.0)
-            pairs[key] = (sl, su, zl, zu, ml, mh, res[f"rl_{key}"], res[f"ru_{key}"])
-        sig = {k: np.where(p[4], p[2] / p[0], 0.0) + np.where(p[5], p[3] / p[1], 0.0)
-               for k, p in pairs.items()}
-        zero = {k: (np.zeros_like(p[0]), np.zeros_like(p[1])) for k, p in pairs.items()}
-        base = [b["l_xu"], b["f_xu"], res["gaps"], b["lN_x"], b["cN_x"][:self.n_eq], res["eq"]]
-        delta = 0.0
-        for _ in range(8):                          # the affine (predictor) step, mu = 0
-            out = self._factor(b["H"], base[0], base[1], base[2], b["HN"], *base[3:], Js,
-                               sig["s"], _gamma(pairs["s"], zero["s"]), Jt, sig["t"],
-                               _gamma(pairs["t"], zero["t"]), self.free, self.rho, delta)
-            if all(np.all(np.isfinite(o)) for o in out[:6]):
-                break
-            delta = max(1e-8, 10 * delta)
-        else:
-            return None, mu
-        factors = out[6:]
-        affine = _slack_steps(pairs, out[4], out[5].ravel(), zero)
-        ap, ad = _step_sizes(
-            {f"{v}_{k}": pairs[k][i] for k in pairs for i, v in enumerate(("sl", "su", "zl",
-                                                                           "zu"))},
-            {f"{v}_{k}": affine[k][i] for k in pairs for i, v in enumerate(("sl", "su", "zl",
-                                                                            "zu"))},
-            bounds, tau=1.0)
-        mu_aff = _mean_complementarity(
-            {f"{v}_{k}": pairs[k][i] + (ap if i < 2 else ad) * affine[k][i]
-             for k in pairs for i, v in enumerate(("sl", "su", "zl", "zu"))}, bounds)
-        target = max(mu_min, mu * min(1.0, (mu_aff / mu) ** 3) if mu > 0 else mu_min)
-        # the corrector: per pair, target - ds_aff dz_aff in place of mu
-        mus = {k: (target - affine[k][0] * affine[k][2], target - affine[k][1] * affine[k][3])
-               for k in pairs}
-        dx, du, lam, nu, dcs, dct = self._resolve(
-            *base, Js, _gamma(pairs["s"], mus["s"]), Jt, _gamma(pairs["t"], mus["t"]),
-            self.free, self.rho, *factors)
-        ds = _slack_steps(pairs, dcs, dct.ravel(), mus)
-        step = {"dx": dx, "du": du, "lam": lam, "nu": nu}
-        for key in pairs:
-            for i, v in enumerate(("sl", "su", "zl", "zu")):
-                step[f"{v}_{key}"] = ds[key][i]
-        return step, target
+            X, U, lam, nu = out["X_next"], out["U_next"], out["lam_next"], out["nu_next"].ravel()
+            Ds, Dt, mu = out["Ds_next"], out["Dt_next"].ravel(), out["mu"].item()
+        return {"X": X, "U": U, "duals": _unpack_duals(lam, nu, Ds, Dt, self.m_s, self.m_t),
+                "converged": converged, "iterations": it, "cost": cost, "residuals": res,
+                "mu": mu}
 
 
-_BLOCKS = ("l", "l_xu", "f", "f_xu", "c", "c_xu", "H", "lN", "lN_x", "cN", "cN_x", "HN")
+_OUTPUTS = ("residuals", "cost", "cs", "ct", "X_next", "U_next", "lam_next", "nu_next",
+            "Ds_next", "Dt_next", "mu", "finite")
 
 
 def _bounds(lo, hi):
     lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
     ml, mh = np.isfinite(lo), np.isfinite(hi)
     return np.where(ml, lo, 0.0), np.where(mh, hi, 0.0), ml, mh
+
+
+def _pack_bounds(bounds):
+    """``Bs`` (4 m_s, N) and ``Bt`` (4 m_t,): (lo, hi, has lo, has hi) row groups."""
+    return tuple(np.concatenate([np.asarray(a, dtype=float) for a in bounds[k]], axis=0)
+                 for k in ("s", "t"))
+
+
+def _pack_duals(duals, Bs, Bt, m_s, m_t):
+    """``Ds`` (4 m_s, N), ``Dt`` (4 m_t,) of (s_l, s_u, z_l, z_u); a missing bound gets s = 1,
+    z = 0."""
+    out = []
+    for key, B, m in (("s", Bs, m_s), ("t", Bt, m_t)):
+        mask = {"l": B[2 * m:3 * m] > 0, "u": B[3 * m:] > 0}
+        rows = [np.where(mask[v[1]], duals[f"{v}_{key}"], 1.0 if v[0] == "s" else 0.0)
+                for v in _DUALS]
+        out.append(np.asfortranarray(np.concatenate(rows, axis=0)))
+    return out[0], out[1]
+
+
+def _unpack_duals(lam, nu, Ds, Dt, m_s, m_t) -> dict:
+    out = {"lam": lam, "nu": np.asarray(nu).ravel()}
+    for key, D, m in (("s", Ds, m_s), ("t", np.asarray(Dt).ravel(), m_t)):
+        for i, v in enumerate(_DUALS):
+            out[f"{v}_{key}"] = D[i * m:(i + 1) * m]
+    return out
 
 
 def _recentred(duals, bounds, mu):
@@ -283,84 +211,196 @@ def _recentred(duals, bounds, mu):
     return out
 
 
-def _mean_complementarity(duals, bounds) -> float:
-    values = [np.where(bounds[k][2 + i], duals[f"{v}_{k}"] * duals[f"{z}_{k}"], np.nan).ravel()
-              for k in ("s", "t") for i, (v, z) in enumerate((("sl", "zl"), ("su", "zu")))]
-    values = np.concatenate(values)
-    values = values[np.isfinite(values)]
-    return float(values.mean()) if values.size else 0.0
-
-
-def _gamma(pair, mus):
-    """gamma of the module docstring with a per-pair target mu (lower, upper)."""
-    sl, su, zl, zu, ml, mh, rl, ru = pair
-    mu_l, mu_u = mus
-    return np.where(mh, mu_u / su + zu / su * ru, 0.0) + np.where(ml, -mu_l / sl + zl / sl * rl,
-                                                                  0.0)
-
-
-def _slack_steps(pairs, dcs, dct, mus):
-    """(dsl, dsu, dzl, dzu) per row group from the change of the rows J dxu."""
-    out = {}
-    for key, dc in (("s", dcs), ("t", dct)):
-        sl, su, zl, zu, ml, mh, rl, ru = pairs[key]
-        mu_l, mu_u = mus[key]
-        dsl, dsu = np.where(ml, dc + rl, 0.0), np.where(mh, -dc - ru, 0.0)
-        out[key] = (dsl, dsu, np.where(ml, mu_l / sl - zl - zl / sl * dsl, 0.0),
-                    np.where(mh, mu_u / su - zu - zu / su * dsu, 0.0))
-    return out
-
-
-def _fraction_to_boundary(v, dv, tau: float = _TAU):
-    """The largest alpha in (0, 1] with v + alpha dv >= (1 - tau) v."""
-    shrink = dv < 0
-    if not np.any(shrink):
-        return 1.0
-    return float(min(1.0, np.min(-tau * v[shrink] / dv[shrink])))
-
-
-def _step_sizes(duals, step, bounds, tau: float = _TAU) -> tuple[float, float]:
-    """Fraction-to-boundary step sizes of the slacks and of the bound duals."""
-    out = []
-    for names in (("sl", "su"), ("zl", "zu")):
-        v = np.concatenate([duals[f"{n}_{k}"][bounds[k][2 + i]] for k in ("s", "t")
-                            for i, n in enumerate(names)])
-        dv = np.concatenate([step[f"{n}_{k}"][bounds[k][2 + i]] for k in ("s", "t")
-                             for i, n in enumerate(names)])
-        out.append(_fraction_to_boundary(v, dv, tau))
-    return out[0], out[1]
-
-
-def _update(X, U, duals, step, bounds):
-    ap, ad = _step_sizes(duals, step, bounds)
-    out = dict(duals)
-    for k in ("s", "t"):
-        for v, a in (("sl", ap), ("su", ap), ("zl", ad), ("zu", ad)):
-            out[f"{v}_{k}"] = duals[f"{v}_{k}"] + a * step[f"{v}_{k}"]
-    out["lam"] = duals["lam"] + ap * (step["lam"] - duals["lam"])
-    out["nu"] = duals["nu"] + ap * (step["nu"].ravel() - duals["nu"])
-    return (np.asfortranarray(X + ap * step["dx"]), np.asfortranarray(U + ap * step["du"]),
-            out)
-
-
 # ----------------------------------------------------------------------------- functions
 
 
-def _blocks_function(model: _stages.Model) -> ca.Function:
-    """``(X, U, P, pt, lam, zs, zt) -> blocks`` (dense; :data:`_BLOCKS`) of a model, with the
-    multipliers of the gaps (lam), of its path rows (zs) and terminal rows (zt)."""
+def _selection(indices, width: int) -> ca.DM:
+    sel = ca.DM.zeros(len(indices), width)
+    for i, j in enumerate(indices):
+        sel[i, int(j)] = 1.0
+    return sel
+
+
+def _split(D, m: int):
+    return [D[i * m:(i + 1) * m, :] for i in range(4)]
+
+
+def _masked_sum(parts) -> ca.MX:
+    """The sum of all entries of the matrices ``parts`` (zero for none)."""
+    return sum((ca.sum1(ca.sum2(p)) for p in parts if p.numel()), ca.MX(0))
+
+
+def _masked_max(parts) -> ca.MX:
+    return ca.mmax(ca.vertcat(*[ca.vec(p) for p in parts if p.numel()], ca.MX(0)))
+
+
+class _Group:
+    """One group of inequality rows (stage or terminal) in the iteration: its rows c, bounds,
+    slacks and duals (module docstring), as MX expressions."""
+
+    def __init__(self, c, D, B, m: int):
+        self.c = c
+        self.sl, self.su, self.zl, self.zu = _split(D, m)
+        self.lo, self.hi, self.ml, self.mh = _split(B, m)
+        self.rl = self.ml * (c - self.sl - self.lo)
+        self.ru = self.mh * (c + self.su - self.hi)
+
+    def complementarity(self):
+        return [self.ml * self.sl * self.zl, self.mh * self.su * self.zu]
+
+    def count(self):
+        return [self.ml, self.mh]
+
+    def sigma(self):
+        return self.ml * self.zl / self.sl + self.mh * self.zu / self.su
+
+    def gamma(self, mu_l, mu_u):
+        return self.mh * (mu_u / self.su + self.zu / self.su * self.ru) + \
+            self.ml * (-mu_l / self.sl + self.zl / self.sl * self.rl)
+
+    def steps(self, dc, mu_l, mu_u):
+        """(ds_l, ds_u, dz_l, dz_u) from the change of the rows dc."""
+        dsl, dsu = self.ml * (dc + self.rl), self.mh * (-dc - self.ru)
+        return (dsl, dsu, self.ml * (mu_l / self.sl - self.zl - self.zl / self.sl * dsl),
+                self.mh * (mu_u / self.su - self.zu - self.zu / self.su * dsu))
+
+    def values(self):
+        return self.sl, self.su, self.zl, self.zu
+
+
+def _fraction_to_boundary(values, steps, masks, tau):
+    """The largest alpha in (0, 1] with v + alpha dv >= (1 - tau) v for every masked v."""
+    ratios = []
+    for v, dv, m in zip(values, steps, masks, strict=True):
+        if v.numel():
+            shrink = m * (dv < 0)
+            ratios.append(ca.vec(shrink * (-tau * v / (shrink * dv + (1 - shrink))) + (1 - shrink)))
+    return ca.fmin(1, ca.mmin(ca.vertcat(*ratios))) if ratios else ca.MX(1)
+
+
+def _step_sizes(groups, steps, tau):
+    """Fraction-to-boundary step sizes of the slacks and of the bound duals."""
+    out = []
+    for which in ((0, 1), (2, 3)):
+        values = [g.values()[i] for g in groups for i in which]
+        deltas = [s[i] for s in steps for i in which]
+        masks = [g.count()[i % 2] for g in groups for i in which]
+        out.append(_fraction_to_boundary(values, deltas, masks, tau))
+    return out
+
+
+def _mean(groups, values=None):
+    """The mean complementarity of the bounded pairs (of ``values``: per group (s_l, s_u, z_l,
+    z_u), default the current ones)."""
+    count = _masked_sum([m for g in groups for m in g.count()])
+    total = 0
+    for g, v in zip(groups, values or [g.values() for g in groups], strict=True):
+        total += _masked_sum([g.ml * v[0] * v[2], g.mh * v[1] * v[3]])
+    return total / ca.fmax(count, 1)
+
+
+def _stationarity(nx: int, nxu: int, F_sp, J_sp) -> ca.Function:
+    """``g + F^T lam + J^T z`` of one stage."""
+    g, F, lam = ca.SX.sym("g", nxu), ca.SX.sym("F", F_sp), ca.SX.sym("lam", nx)
+    J, z = ca.SX.sym("J", J_sp), ca.SX.sym("z", J_sp.size1())
+    return ca.Function("ip_stationarity", [g, F, lam, J, z], [ca.densify(g + F.T @ lam + J.T @ z)])
+
+
+def _iteration(model: _stages.Model, n_eq: int, sb, tb) -> ca.Function:
+    """One interior-point iteration (module docstring) as a casadi.Function::
+
+        (X, U, P, pt, lam, nu, Ds, Dt, Bs, Bt, free, rho, delta, mu_min) -> (residuals, cost,
+         cs, ct, X, U, lam, nu, Ds, Dt, mu, finite)
+
+    ``residuals`` (primal, dual, complementarity, mean complementarity), ``cost``, and the rows
+    ``cs``, ``ct`` at the given point; the point after the step, the centring target ``mu`` of
+    the step and ``finite`` (0, or NaN when the factorisation failed: raise delta)."""
     L = model.layout
-    X, U = ca.MX.sym("X", L.nx, L.N + 1), ca.MX.sym("U", L.nu, L.N)
-    P, pt = ca.MX.sym("P", L.nps, L.N), ca.MX.sym("pt", L.npt)
-    lam, zs, zt = ca.MX.sym("lam", L.nx, L.N), ca.MX.sym("zs", L.ng, L.N), ca.MX.sym("zt", L.nt)
-    S, T = model.stage(X[:, :L.N], U, P), model.terminal(X[:, L.N], pt)
-    H = model.stage_hessian(X[:, :L.N], U, P, lam, zs, 1.0)
-    HN = model.terminal_hessian(X[:, L.N], pt, zt, 1.0)
+    N, nx, nxu = L.N, L.nx, L.nxu
+    m_s, m_t = L.ng + len(sb), L.nt - n_eq + len(tb)
+    sym = ca.MX.sym
+    X, U, P, pt = sym("X", nx, N + 1), sym("U", L.nu, N), sym("P", L.nps, N), sym("pt", L.npt)
+    lam, nu = sym("lam", nx, N), sym("nu", n_eq)
+    Ds, Dt, Bs, Bt = sym("Ds", 4 * m_s, N), sym("Dt", 4 * m_t), sym("Bs", 4 * m_s, N), \
+        sym("Bt", 4 * m_t)
+    free, rho, delta, mu_min = sym("free", nx), sym("rho"), sym("delta"), sym("mu_min")
+    zs_all = _split(Ds, m_s)[3] - _split(Ds, m_s)[2]
+    zt_all = _split(Dt, m_t)[3] - _split(Dt, m_t)[2]
+    # the model's blocks at (X, U) with the multipliers of the gaps, path and terminal rows
     d = ca.densify
-    outs = [S["l"], S["l_xu"], S["f"], S["f_xu"], S["c"], S["c_xu"], H, T["l"], T["l_x"],
-            T["c"], T["c_x"], HN]
-    return ca.Function("ip_blocks", [X, U, P, pt, lam, zs, zt], [d(o) for o in outs],
-                       ["X", "U", "P", "pt", "lam", "zs", "zt"], list(_BLOCKS))
+    S, T = model.stage(X[:, :N], U, P), model.terminal(X[:, N], pt)
+    H = d(model.stage_hessian(X[:, :N], U, P, lam, zs_all[:L.ng, :], 1.0))
+    HN = d(model.terminal_hessian(X[:, N], pt, ca.vertcat(nu, zt_all[:L.nt - n_eq]), 1.0))
+    l_xu, f_xu, cN, cN_x = d(S["l_xu"]), d(S["f_xu"]), d(T["c"]), d(T["c_x"])
+    # the inequality rows and their Jacobians
+    cs = ca.vertcat(d(S["c"]), X[list(sb), :N] if len(sb) else ca.MX(0, N))
+    Js = _with_selection(L.ng, nxu, sb).map(N)(d(S["c_xu"]))
+    ct = ca.vertcat(cN[n_eq:], X[list(tb), N] if len(tb) else ca.MX(0, 1))
+    Jt = ca.vertcat(cN_x[n_eq:, :], _selection(tb, nx))
+    groups = [_Group(cs, Ds, Bs, m_s), _Group(ct, Dt, Bt, m_t)]
+    # residuals at (X, U)
+    gaps, eq = d(S["f"]) - X[:, 1:], cN[:n_eq]
+    F_sp = _stages.blocks(S["f_xu"], nxu, N)[1]
+    J_sp = _row_sparsity(S, L, sb)
+    stationarity = _stationarity(nx, nxu, F_sp, J_sp).map(N)
+    stat = stationarity(l_xu, ca.project(f_xu, stationarity.sparsity_in(1)), lam,
+                        ca.project(Js, stationarity.sparsity_in(3)), zs_all)
+    stat_x = stat[:nx, :] - ca.horzcat(ca.MX.zeros(nx, 1), lam[:, :N - 1])
+    stat_x = ca.horzcat(free * stat_x[:, 0], stat_x[:, 1:])
+    statN = d(T["l_x"]) - lam[:, N - 1] + cN_x[:n_eq, :].T @ nu + Jt.T @ zt_all
+    primal = _masked_max([ca.fabs(gaps), ca.fabs(eq)] + [ca.fabs(r) for g in groups
+                                                        for r in (g.rl, g.ru)])
+    dual = _masked_max([ca.fabs(stat_x), ca.fabs(stat[nx:, :]), ca.fabs(statN)])
+    comp = _masked_max([ca.fabs(c) for g in groups for c in g.complementarity()])
+    mu = _mean(groups)
+    # Mehrotra's predictor (one factorisation) and corrector (a re-solve)
+    first, again = _step_functions(L, n_eq, m_s, m_t, F_sp, J_sp)
+    base = [l_xu, f_xu, gaps, d(T["l_x"]), cN_x[:n_eq, :], eq]
+    zero = ca.MX(0)
+    aff = first(H, *base[:3], HN, *base[3:], Js, groups[0].sigma(), groups[0].gamma(zero, zero),
+                Jt, groups[1].sigma(), groups[1].gamma(zero, zero), free, rho, delta)
+    affine = [g.steps(dc, zero, zero) for g, dc in zip(groups, aff[4:6], strict=True)]
+    ap, ad = _step_sizes(groups, affine, 1.0)
+    mu_aff = _mean(groups, [[v + (ap if i < 2 else ad) * s for i, (v, s) in
+                             enumerate(zip(g.values(), st, strict=True))]
+                            for g, st in zip(groups, affine, strict=True)])
+    centring = ca.fmin(1, (mu_aff / ca.fmax(mu, 1e-300)) ** 3)
+    target = ca.fmax(mu_min, ca.if_else(mu > 0, mu * centring, mu_min))
+    mus = [(target - a[0] * a[2], target - a[1] * a[3]) for a in affine]
+    corr = again(*base, Js, groups[0].gamma(*mus[0]), Jt, groups[1].gamma(*mus[1]), free, rho,
+                 *aff[6:])
+    steps = [g.steps(dc, *m) for g, dc, m in zip(groups, corr[4:6], mus, strict=True)]
+    ap, ad = _step_sizes(groups, steps, _TAU)
+    new = [ca.vertcat(*[v + (ap if i < 2 else ad) * s for i, (v, s) in
+                        enumerate(zip(g.values(), st, strict=True))])
+           for g, st in zip(groups, steps, strict=True)]
+    dx, du, lam_n, nu_n = corr[:4]
+    finite = 0 * (_masked_sum([dx, du, lam_n, nu_n, *aff[:4]]) + ap + ad)
+    cost = ca.sum2(d(S["l"])) + d(T["l"])
+    names_in = ["X", "U", "P", "pt", "lam", "nu", "Ds", "Dt", "Bs", "Bt", "free", "rho", "delta",
+                "mu_min"]
+    return ca.Function(
+        f"ip_iteration_{nx}_{L.nu}_{N}",
+        [X, U, P, pt, lam, nu, Ds, Dt, Bs, Bt, free, rho, delta, mu_min],
+        [ca.vertcat(primal, dual, comp, mu), cost, cs, ct, X + ap * dx, U + ap * du,
+         lam + ap * (lam_n - lam), nu + ap * (nu_n - nu), d(new[0]), d(new[1]), target,
+         finite], names_in, list(_OUTPUTS))
+
+
+def _with_selection(ng: int, nxu: int, sb) -> ca.Function:
+    """A stage's inequality Jacobian: its path rows', then the selected components of x_k (a
+    map of it keeps each stage's rows together, where a vertcat of all stages transposes)."""
+    J = ca.SX.sym("J", ng, nxu)
+    return ca.Function("ip_stage_rows", [J], [ca.densify(ca.vertcat(J, _selection(sb, nxu)))])
+
+
+def _row_sparsity(S, L: _stages.Layout, sb) -> ca.Sparsity:
+    """The block pattern of the stage inequality rows (the zeros are skipped in the generated
+    code)."""
+    sel = _selection(sb, L.nxu)
+    rows = [ca.DM(_stages.blocks(S["c_xu"], L.nxu, L.N)[1], 1)] if L.ng else []
+    m_s = L.ng + len(sb)
+    return ca.sparsify(ca.vertcat(*rows, sel)).sparsity() if m_s else ca.Sparsity(0, L.nxu)
 
 
 def _barrier(nxu: int, m: int, J_sp=None) -> ca.Function:
@@ -426,33 +466,3 @@ def _step_functions(L: _stages.Layout, n_eq: int, m_s: int, m_t: int, F_sp, J_sp
                         ["g", "F", "d", "gN", "C", "c", "Js", "gam_s", "Jt", "gam_t", "free",
                          "rho", *riccati.FACTORS], steps)
     return first, again
-
-
-class _BufferedFunction:
-    """Numeric calls of a dense casadi.Function through a ``FunctionBuffer`` (about 2 us of
-    overhead instead of the 20-30 us of ``Function.__call__`` with numpy arguments); one
-    buffer per thread. Returns 2-D arrays, as :class:`symse3.cfunction.CFunction`."""
-
-    def __init__(self, function: ca.Function):
-        self.function = function
-        self.in_sizes = [function.numel_in(i) for i in range(function.n_in())]
-        self.out_shapes = [function.size_out(i) for i in range(function.n_out())]
-        self._state = PerThread(self._buffer)
-
-    def _buffer(self):
-        buf, trigger = self.function.buffer()
-        ins = [np.zeros(n) for n in self.in_sizes]
-        outs = [np.zeros(r * c) for r, c in self.out_shapes]
-        for i, a in enumerate(ins):
-            buf.set_arg(i, memoryview(a))
-        for i, a in enumerate(outs):
-            buf.set_res(i, memoryview(a))
-        return buf, trigger, ins, outs
-
-    def __call__(self, *args: np.ndarray) -> list[np.ndarray]:
-        _, trigger, ins, outs = self._state.get()
-        for a, x in zip(ins, args, strict=True):
-            a[:] = np.ravel(x, order="F")
-        trigger()
-        return [o.reshape(shape, order="F").copy()
-                for o, shape in zip(outs, self.out_shapes, strict=True)]

@@ -126,10 +126,10 @@ def _functions(N: int, M_bytes: bytes) -> dict:
     # point of the NLP)
     F_old = ca.MX.sym("F_old", _NX, (_NX + _NU) * N)
     factors = [ca.MX.sym(n, factor.sparsity_out(4 + i)) for i, n in enumerate(riccati.FACTORS)]
-    change = _adjoint(_NX, _NU).map(N)(d(F) - F_old, lam)
+    F_old_sp = ca.project(F_old, factor.sparsity_in(2))
+    change = _adjoint(F_sp).map(N)(F, F_old_sp, lam)
     resolve = riccati.resolve_function(_NX, _NU, _NT, N, F_sp)
-    chord = resolve(d(S["l_xu"]) + change, ca.project(F_old, factor.sparsity_in(2)), gaps,
-                    *terminal, *factors)
+    chord = resolve(d(S["l_xu"]) + change, F_old_sp, gaps, *terminal, *factors)
     cost = ca.sum2(S["l"]) + T["l"]
     infeasibility = ca.mmax(ca.fabs(ca.vertcat(ca.vec(gaps), T["c"])))
     args, names = [X, U, P, pt, lam, nu, rho], ["X", "U", "P", "pt", "lam", "nu", "rho"]
@@ -145,10 +145,11 @@ def _functions(N: int, M_bytes: bytes) -> dict:
                     riccati.compiled(functions, f"spline_planner_{N}"), strict=True))
 
 
-def _adjoint(nx: int, nu: int) -> ca.Function:
-    """``dF^T lam`` of one stage: (nx, nx + nu) x (nx,) -> (nx + nu,)."""
-    dF, lam = ca.MX.sym("dF", nx, nx + nu), ca.MX.sym("lam", nx)
-    return ca.Function("adjoint", [dF, lam], [dF.T @ lam])
+def _adjoint(F_sp: ca.Sparsity) -> ca.Function:
+    """``(F - F_old)^T lam`` of one stage, F and F_old (nx, nx + nu) with the sparsity of [A B]
+    (the change of the Jacobian times the multipliers: SX, so only its nonzeros are touched)."""
+    F, F_old, lam = ca.SX.sym("F", F_sp), ca.SX.sym("F_old", F_sp), ca.SX.sym("lam", F_sp.size1())
+    return ca.Function("adjoint", [F, F_old, lam], [ca.densify((F - F_old).T @ lam)])
 
 
 def _relative_poses(gref: np.ndarray) -> np.ndarray:

@@ -190,14 +190,15 @@ def torque_peaks(traj: JointTrajectory, checks=CHECKS, samples: int = _SAMPLES,
     """
     robot, n = traj.robot, traj.robot.nq
     N, h = len(traj.times) - 1, np.diff(traj.times)
-    along = point_functions(robot)["torque_along_batch"]
+    points = point_functions(robot)
+    along = points["torque_along_batch"]
     edges = np.append(np.asarray(checks, dtype=float), 1.0)
     frac = (edges[:-1, None] + np.diff(edges)[:, None] * np.linspace(0, 1, samples + 1))
     spans = len(checks) * N
     k = np.repeat(np.arange(N), frac.size)                     # interval of every sample
     s = (frac.ravel()[None, :] * h[:, None]).ravel()
     x = np.hstack([traj.q, traj.dq, traj.ddq])
-    tau = along.evaluate(k.size, [x[k], traj.jerk[k], s], [3 * n, n, 1])[0]
+    tau = points["torque_value_batch"].evaluate(k.size, [x[k], traj.jerk[k], s], [3 * n, n, 1])[0]
     tau, s = tau.reshape(spans, samples + 1, n), s.reshape(spans, samples + 1)
     k = k.reshape(spans, samples + 1)[:, 0]
     limit = robot.effort_limit

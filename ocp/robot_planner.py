@@ -27,7 +27,7 @@ __all__ = ["RobotPlanner"]
 
 #: The complementarity of the interior point's duals at a warm start (from the previous
 #: solution, or from IPOPT's multipliers).
-_MU_WARM = 1e-6
+_MU_WARM = 1e-8
 
 
 class RobotPlanner:
@@ -50,8 +50,8 @@ class RobotPlanner:
         self.model = RobotModel(robot, self.N, self.metric, self.limits)
         nodes = np.arange(2 * n) if self.limits else np.zeros(0, int)
         generated = RobotModel(robot, self.N, self.metric, self.limits, compiled=False)
-        self.ip = InteriorPoint(self.model, 12, nodes, nodes, np.r_[np.zeros(2 * n), np.ones(n)],
-                                f"{robot.name}_motion", blocks_model=generated)
+        self.ip = InteriorPoint(generated, 12, nodes, nodes, np.r_[np.zeros(2 * n), np.ones(n)],
+                                f"{robot.name}_motion")
         self.build_time = time.perf_counter() - t0
         self._last = None     # (RobotMotion, interior-point duals or None)
         self._lock = threading.Lock()
