@@ -35,6 +35,10 @@ from symse3.ocp.spline import SplineResult
 __all__ = ["Planner"]
 
 _NX, _NU, _NT, _NPS = 18, 12, 12, 13
+#: A Newton step (a factorisation) costs about as much as this many chord steps (measured:
+#: 6.4 ms against 0.88 ms at N = 64); chord steps predicted to need more than this to reach
+#: the tolerance at their observed contraction are replaced by a refactorisation.
+_CHORD_BUDGET = 8
 
 
 def _interval(v, h, M: np.ndarray):
@@ -143,6 +147,13 @@ def _functions(N: int, M_bytes: bytes) -> dict:
                     ["X", "U", "P", "pt"], ["cost", "infeasibility"])]
     return dict(zip(("newton", "chord", "evaluate"),
                     riccati.compiled(functions, f"spline_planner_{N}"), strict=True))
+
+
+def _slow_contraction(size: float, last: float, tol: float) -> bool:
+    """Whether chord steps contracting at the rate ``size / last`` need more than
+    :data:`_CHORD_BUDGET` more steps to reach ``tol``."""
+    ratio = size / last
+    return 0.0 < ratio < 1.0 and np.log(tol / size) / np.log(ratio) > _CHORD_BUDGET
 
 
 def _adjoint(F_sp: ca.Sparsity) -> ca.Function:
@@ -280,10 +291,13 @@ class Planner:
             if size > 0.5 * last:                   # the chord steps stall: refactorise here
                 factors = None
                 continue
-            X, U, lam, nu, last = X + dx, U + du, lam_n, nu_n, size
+            X, U, lam, nu = X + dx, U + du, lam_n, nu_n
             if size <= self.tol:
                 converged = True
                 break
+            if _slow_contraction(size, last, self.tol):
+                factors = None                      # refactorise at the next point
+            last = size
         cost, infeasibility = (np.asarray(v).item() for v in self._evaluate(X, U, P, pt))
         wall = time.perf_counter() - t0
         if not (converged and infeasibility <= 1e2 * self.tol and np.isfinite(cost)):
