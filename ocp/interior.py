@@ -37,8 +37,9 @@ import numpy as np
 from symse3.ocp import _stages, riccati
 
 _TAU = 0.995
-#: The names of the packed duals (rows of ``Ds``, ``Dt``) and bounds (rows of ``Bs``, ``Bt``).
-_DUALS, _BOUND_ROWS = ("sl", "su", "zl", "zu"), ("lo", "hi", "ml", "mh")
+#: The packed duals, in their row order in ``Ds``, ``Dt`` (the bounds ``Bs``, ``Bt``: lo, hi,
+#: has lo, has hi).
+_DUALS = ("sl", "su", "zl", "zu")
 #: Regularisations tried in turn when a factorisation fails (its step is not finite).
 _DELTAS = (0.0, *(10.0 ** k for k in range(-8, -1)))
 
@@ -225,12 +226,13 @@ def _split(D, m: int):
     return [D[i * m:(i + 1) * m, :] for i in range(4)]
 
 
-def _masked_sum(parts) -> ca.MX:
+def _total(parts) -> ca.MX:
     """The sum of all entries of the matrices ``parts`` (zero for none)."""
     return sum((ca.sum1(ca.sum2(p)) for p in parts if p.numel()), ca.MX(0))
 
 
-def _masked_max(parts) -> ca.MX:
+def _largest(parts) -> ca.MX:
+    """The largest entry of the matrices ``parts`` (zero for none)."""
     return ca.mmax(ca.vertcat(*[ca.vec(p) for p in parts if p.numel()], ca.MX(0)))
 
 
@@ -248,7 +250,7 @@ class _Group:
     def complementarity(self):
         return [self.ml * self.sl * self.zl, self.mh * self.su * self.zu]
 
-    def count(self):
+    def masks(self):
         return [self.ml, self.mh]
 
     def sigma(self):
@@ -284,7 +286,7 @@ def _step_sizes(groups, steps, tau):
     for which in ((0, 1), (2, 3)):
         values = [g.values()[i] for g in groups for i in which]
         deltas = [s[i] for s in steps for i in which]
-        masks = [g.count()[i % 2] for g in groups for i in which]
+        masks = [g.masks()[i % 2] for g in groups for i in which]
         out.append(_fraction_to_boundary(values, deltas, masks, tau))
     return out
 
@@ -292,10 +294,10 @@ def _step_sizes(groups, steps, tau):
 def _mean(groups, values=None):
     """The mean complementarity of the bounded pairs (of ``values``: per group (s_l, s_u, z_l,
     z_u), default the current ones)."""
-    count = _masked_sum([m for g in groups for m in g.count()])
+    count = _total([m for g in groups for m in g.masks()])
     total = 0
     for g, v in zip(groups, values or [g.values() for g in groups], strict=True):
-        total += _masked_sum([g.ml * v[0] * v[2], g.mh * v[1] * v[3]])
+        total += _total([g.ml * v[0] * v[2], g.mh * v[1] * v[3]])
     return total / ca.fmax(count, 1)
 
 
@@ -348,10 +350,10 @@ def _iteration(model: _stages.Model, n_eq: int, sb, tb) -> ca.Function:
     stat_x = stat[:nx, :] - ca.horzcat(ca.MX.zeros(nx, 1), lam[:, :N - 1])
     stat_x = ca.horzcat(free * stat_x[:, 0], stat_x[:, 1:])
     statN = d(T["l_x"]) - lam[:, N - 1] + cN_x[:n_eq, :].T @ nu + Jt.T @ zt_all
-    primal = _masked_max([ca.fabs(gaps), ca.fabs(eq)] + [ca.fabs(r) for g in groups
+    primal = _largest([ca.fabs(gaps), ca.fabs(eq)] + [ca.fabs(r) for g in groups
                                                         for r in (g.rl, g.ru)])
-    dual = _masked_max([ca.fabs(stat_x), ca.fabs(stat[nx:, :]), ca.fabs(statN)])
-    comp = _masked_max([ca.fabs(c) for g in groups for c in g.complementarity()])
+    dual = _largest([ca.fabs(stat_x), ca.fabs(stat[nx:, :]), ca.fabs(statN)])
+    comp = _largest([ca.fabs(c) for g in groups for c in g.complementarity()])
     mu = _mean(groups)
     # Mehrotra's predictor (one factorisation) and corrector (a re-solve)
     first, again = _step_functions(L, n_eq, m_s, m_t, F_sp, J_sp)
@@ -375,7 +377,7 @@ def _iteration(model: _stages.Model, n_eq: int, sb, tb) -> ca.Function:
                         enumerate(zip(g.values(), st, strict=True))])
            for g, st in zip(groups, steps, strict=True)]
     dx, du, lam_n, nu_n = corr[:4]
-    finite = 0 * (_masked_sum([dx, du, lam_n, nu_n, *aff[:4]]) + ap + ad)
+    finite = 0 * (_total([dx, du, lam_n, nu_n, *aff[:4]]) + ap + ad)
     cost = ca.sum2(d(S["l"])) + d(T["l"])
     names_in = ["X", "U", "P", "pt", "lam", "nu", "Ds", "Dt", "Bs", "Bt", "free", "rho", "delta",
                 "mu_min"]

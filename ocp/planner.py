@@ -205,7 +205,7 @@ class Planner:
     (once per N and metric, cached on disk).
     """
 
-    def __init__(self, N: int = 64, metric=None, tol: float = 1e-10, max_iter: int = 20,
+    def __init__(self, N: int = 64, metric=None, tol: float = 1e-9, max_iter: int = 20,
                  rho: float = 10.0, recentre: float = 0.3):
         self.N = spline._check_N(N)
         self.metric = spline._as_metric(metric)

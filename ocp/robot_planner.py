@@ -2,12 +2,13 @@
 
 The same NLP (:mod:`symse3.ocp._robot_model`: constant jerk per interval, the end-effector J plus
 the regularisation, the limits along the continuous trajectory), solved by the primal-dual
-interior-point method of :mod:`symse3.ocp.interior`: per iteration one evaluation of the derivative
-blocks (the per-point functions in generated C) and one Riccati factorisation (generated C),
-warm-started from the previous solution and its multipliers. The first call, and any call the
-interior point does not finish, goes through IPOPT (:func:`symse3.ocp.solve_robot_motion`), whose
-multipliers then start the next call. The torque tightenings between check points are kept
-from call to call and refined as in :func:`symse3.ocp.solve_robot_motion`.
+interior-point method of :mod:`symse3.ocp.interior`: each iteration ONE generated C function (the
+derivative blocks of the per-point functions, the residuals, one Riccati factorisation with
+Mehrotra's predictor and corrector, the step), warm-started from the previous solution and its
+multipliers. The first call, and any call the interior point does not finish, goes through IPOPT
+(:func:`symse3.ocp.solve_robot_motion`), whose multipliers then start the next call. The torque
+tightenings between check points are kept from call to call and refined as in
+:func:`symse3.ocp.solve_robot_motion`.
 """
 
 from __future__ import annotations
@@ -26,7 +27,8 @@ from symse3.ocp.spline import _as_metric, _check_N
 __all__ = ["RobotPlanner"]
 
 #: The complementarity of the interior point's duals at a warm start (from the previous
-#: solution, or from IPOPT's multipliers).
+#: solution, or from IPOPT's multipliers). Measured on the paper robot: 1e-6 took 4-5
+#: iterations, 1e-7 and 1e-8 3-4, 1e-9 up to 6 (too close to the boundary).
 _MU_WARM = 1e-8
 
 
