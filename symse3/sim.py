@@ -26,6 +26,7 @@ from symse3.limits import NO_PLANT_LIMITS, PlantLimits
 from symse3.sim_step import (
     CONTROLLERS,
     HOLDS,
+    POSTURES,
     Disturbances,
     Gains,
     _check_structure,
@@ -42,12 +43,12 @@ from symse3.sim_step import (
     step_function,
 )
 
-__all__ = ["CONTROLLERS", "PLANTS", "PlantLimits", "NO_PLANT_LIMITS", "controller_function",
-           "HOLDS", "REFERENCE_MODES", "PAPER_Q0", "PAPER_INITIAL_ERROR", "Gains",
-           "Disturbances", "SimResult", "CFunction", "paper_reference", "parameter_layout",
-           "reference_layout", "state_layout", "pack_parameters", "packing_functions",
-           "step_function", "observation_function", "run_function", "compiled_run",
-           "reference_table", "simulate"]
+__all__ = ["CONTROLLERS", "POSTURES", "PLANTS", "PlantLimits", "NO_PLANT_LIMITS",
+           "controller_function", "HOLDS", "REFERENCE_MODES", "PAPER_Q0", "PAPER_INITIAL_ERROR",
+           "Gains", "Disturbances", "SimResult", "CFunction", "paper_reference",
+           "parameter_layout", "reference_layout", "state_layout", "pack_parameters",
+           "packing_functions", "step_function", "observation_function", "run_function",
+           "compiled_run", "reference_table", "simulate"]
 
 #: The plants :func:`simulate` can close the loop around.
 PLANTS = ("symse3", "mujoco")
@@ -257,7 +258,8 @@ def simulate(robot=None, reference=None, controller: str = "workspace-dynamic", 
              disturbances: Disturbances | None = None, weighting: str = "inertia_diagonal",
              hold: str = "zoh", reference_mode: str = "exact", q_reference0=None,
              ik_options=None, compiled: bool = True, limits=True,
-             limit_handling: control.Limits | None = None, plant: str = "symse3") -> SimResult:
+             limit_handling: control.Limits | None = None, plant: str = "symse3",
+             posture: str = "fixed") -> SimResult:
     """Simulate the robot in closed loop with one of the controllers (Sections 4.2, 5, 6.3).
 
     Parameters (all defaulted to the paper setting: ``simulate()`` runs it)
@@ -290,6 +292,12 @@ def simulate(robot=None, reference=None, controller: str = "workspace-dynamic", 
         plant), or a :class:`PlantLimits`.
     limit_handling : the controllers' (symse3.control.Limits: torque saturation, joint-limit
         term in the null space, damped pseudoinverse; default all on; ``Limits.off()``: none).
+    posture : the workspace controllers' null-space posture: "fixed" (``gains.q_nominal``,
+        default) or "reference" (the reference's own joints, e.g. those of
+        ``ocp.RobotMotion.curve``: the redundancy follows them, with their rates and
+        accelerations fed forward in the null space, and dq0 defaults to their rates; the
+        default limit handling then has no joint-limit term, which would push the robot off
+        a trajectory that rides a limit).
     plant : "symse3" (the generated RK4 plant) or "mujoco" (the same generated controller at
         the same rate driving MuJoCo's RK4 on :func:`symse3.robot.to_mjcf`'s model, with
         MuJoCo's own joint limits and actuator ranges when ``limits`` is on; needs the
@@ -307,7 +315,7 @@ def simulate(robot=None, reference=None, controller: str = "workspace-dynamic", 
     if not isinstance(robot, Robot):
         raise ValueError(f"robot: expected a symse3.robot.Robot (e.g. mobile_manipulator()), got "
                          f"{type(robot).__name__} {robot!r:.40}")
-    _check_structure(controller, weighting, hold)
+    _check_structure(controller, weighting, hold, posture)
     if plant not in PLANTS:
         raise ValueError(f"plant: expected one of {PLANTS}, got {plant!r}")
     if plant == "mujoco" and hold != "zoh":
@@ -361,30 +369,38 @@ def simulate(robot=None, reference=None, controller: str = "workspace-dynamic", 
                              "reference is a sampled IK solution)")
         joint, ik_result = _joint_reference(robot, reference, q_ref0, times, dt,
                                             {"compiled": compiled, **(ik_options or {})})
+    elif posture == "reference":
+        if not hasattr(reference, "joints"):
+            raise ValueError("posture='reference' needs a reference that carries its joints "
+                             "(e.g. ocp.RobotMotion.curve)")
+        joint, _ = _joint_reference(robot, reference, q_ref0, table_times, dt, None)
     refs = reference_table(robot, reference, table_times, reference_mode, joint)
 
     Winit = np.diag(robot.mass_matrix(q0))
     J0 = robot.jacobian(q0)
     if dq0 is None:  # the reference twist (workspace), the reference joint rates (joint)
-        dq0 = (joint[1][0] if controller == "joint"
+        dq0 = (joint[1][0] if joint is not None
                else control.weighted_pseudoinverse(J0, Winit) @ refs[16:22, 0])
     dq0 = robot._check_numeric(dq0, "dq0")
     q_nominal = q_ref0 if gains.q_nominal is None else gains.q_nominal
+    if limit_handling is None and posture == "reference":
+        limit_handling = control.Limits(limit_gain=0.0)
     p = pack_parameters(robot, gains, disturbances, dt, q_ref0, q_nominal, limit_handling,
                         plant_limits)
     x0 = np.concatenate([q0, dq0, np.zeros(n), np.zeros(n)])
     # the lagging actuators start in equilibrium with the first command
-    y0 = np.array(controller_function(robot, controller, weighting)(x0, refs[:, 0], p)).ravel()
+    y0 = np.array(controller_function(robot, controller, weighting, posture)(x0, refs[:, 0],
+                                                                           p)).ravel()
     x0[2 * n:3 * n] = y0[:n]
 
     if plant == "mujoco":
         from symse3 import sim_mujoco
 
         X, Y, E, wall = sim_mujoco.run(robot, controller, weighting, x0, refs, p, steps,
-                                       plant_limits, compiled)
+                                       plant_limits, compiled, posture)
     else:
         run = (compiled_run if compiled else run_function)(robot, controller, weighting, hold,
-                                                           steps)
+                                                           steps, posture)
         t0 = time.perf_counter()
         X, Y, E = run(x0, refs, p)
         wall = time.perf_counter() - t0

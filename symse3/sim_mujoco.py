@@ -51,14 +51,15 @@ def model(robot, plant_limits, lag, dt):
 
 
 @functools.cache
-def _compiled_controller(robot, controller, weighting):
+def _compiled_controller(robot, controller, weighting, posture):
     from symse3 import sim
 
-    f = sim.controller_function(robot, controller, weighting)
+    f = sim.controller_function(robot, controller, weighting, posture)
     return CFunction(codegen.build([f], f.name()).library, f)
 
 
-def run(robot, controller, weighting, x0, refs, p, steps, plant_limits, compiled=True):
+def run(robot, controller, weighting, x0, refs, p, steps, plant_limits, compiled=True,
+        posture="fixed"):
     """(X, Y, E, wall) of a run on MuJoCo, in the layouts of :func:`symse3.sim.run_function`
     (states, step outputs, observations); ``wall`` the seconds of the loop."""
     from symse3 import sim
@@ -72,9 +73,9 @@ def run(robot, controller, weighting, x0, refs, p, steps, plant_limits, compiled
     lagged = np.flatnonzero(lag > 0)
     act_index = m.actuator_actadr[lagged]
     if compiled:
-        ctrl = _compiled_controller(robot, controller, weighting)
+        ctrl = _compiled_controller(robot, controller, weighting, posture)
     else:  # CasADi's virtual machine; a one-output Function returns its DM, not a list
-        f = sim.controller_function(robot, controller, weighting)
+        f = sim.controller_function(robot, controller, weighting, posture)
 
         def ctrl(*args):
             return [np.array(f(*args))]

@@ -62,6 +62,10 @@ __all__ = ["CONTROLLERS", "HOLDS", "Gains", "Disturbances", "parameter_layout",
 
 CONTROLLERS = ("workspace-pinv", "workspace-dynamic", "joint")
 HOLDS = ("zoh", "continuous")
+#: The workspace controllers' null-space posture: the parameter ``q_nominal`` ("fixed"), or the
+#: reference's joints ``q_r, dq_r, ddq_r`` ("reference": the redundancy follows a joint
+#: trajectory, e.g. that of symse3.ocp.solve_robot_motion, with its rates and accelerations).
+POSTURES = ("fixed", "reference")
 
 # ---------------------------------------------------------------------------------------------
 # settings
@@ -265,9 +269,10 @@ def _default_k_null(robot) -> np.ndarray:
 # the step
 # ---------------------------------------------------------------------------------------------
 
-def _controller(robot, controller: str, weighting: str, x, ref, p):
+def _controller(robot, controller: str, weighting: str, x, ref, p, posture: str = "fixed"):
     """(tau_cmd, f_ff, f_pd, tau_unclipped) of the controller at state x (the measured
-    quantities inside); tau_cmd is clipped to the controller's tau_max."""
+    quantities inside); tau_cmd is clipped to the controller's tau_max. ``posture``: the
+    workspace controllers' null-space posture (:data:`POSTURES`)."""
     n = robot.nq
     s, r, P = _unpack(x, state_layout(n)), _unpack(ref, reference_layout(n)), \
         _unpack(p, parameter_layout(n))
@@ -280,11 +285,13 @@ def _controller(robot, controller: str, weighting: str, x, ref, p):
     # the end effector measured in the workspace: the true pose and twist
     g, X = robot.fk(s["q"]), robot.jacobian(s["q"]) @ s["dq"]
     pullback = "pinv" if controller == "workspace-pinv" else "dynamic"
+    moving = {"dq_nominal": r["dq_r"], "ddq_nominal": r["ddq_r"]} if posture == "reference" \
+        else {}
     out = control.workspace_torque_expressions(
         robot, q_m, dq_m, g, X, r["g_r"], r["X_r"], r["dX_r"], P["K1"], P["K2"], P["KD"],
-        P["w"], P["k_null"], P["d_null"], P["q_nominal"], pullback, weighting,
-        **{k: P[k] for k in ("tau_max", "k_limit", "limit_margin", "sr_damping", "sr_mu0",
-                             "sr_length")})
+        P["w"], P["k_null"], P["d_null"], r["q_r"] if moving else P["q_nominal"], pullback,
+        weighting, **{k: P[k] for k in ("tau_max", "k_limit", "limit_margin", "sr_damping",
+                                        "sr_mu0", "sr_length")}, **moving)
     return out["tau"], out["f_ff"], out["f_pd"], out["tau_unclipped"]
 
 
@@ -316,9 +323,18 @@ def _finish(x_next, tau_cmd, p, n):
     return ca.vertcat(s["q"], s["dq"], act, s["drift"])
 
 
-def _check_structure(controller, weighting, hold):
+def _posture_suffix(posture: str) -> str:
+    return "_posture" if posture == "reference" else ""
+
+
+def _check_structure(controller, weighting, hold, posture="fixed"):
     if controller not in CONTROLLERS:
         raise ValueError(f"controller: expected one of {CONTROLLERS}, got {controller!r}")
+    if posture not in POSTURES:
+        raise ValueError(f"posture: expected one of {POSTURES}, got {posture!r}")
+    if posture == "reference" and controller == "joint":
+        raise ValueError("posture='reference' is for the workspace controllers (the joint "
+                         "controller tracks the reference's joints anyway)")
     if weighting not in control.WEIGHTINGS:
         raise ValueError(f"weighting: expected one of {control.WEIGHTINGS}, got {weighting!r}")
     if hold not in HOLDS:
@@ -327,15 +343,17 @@ def _check_structure(controller, weighting, hold):
 
 @functools.cache
 def step_function(robot, controller: str = "workspace-dynamic",
-                  weighting: str = "inertia_diagonal", hold: str = "zoh") -> ca.Function:
+                  weighting: str = "inertia_diagonal", hold: str = "zoh",
+                  posture: str = "fixed") -> ca.Function:
     """One simulation step as ONE casadi.Function (module docstring): the controller and an RK4
     step of the forward dynamics (ABA) with the actuator lag and the odometry drift.
 
     zoh: ``(x, ref, p) -> (x_next, y)``; continuous: ``(x, ref, ref_mid, ref_next, p) ->
-    (x_next, y)`` with the references at t, t + dt/2, t + dt. Named
-    ``<robot>_sim_<controller>_<weighting>_<hold>``.
+    (x_next, y)`` with the references at t, t + dt/2, t + dt. ``posture``: :data:`POSTURES`.
+    Named ``<robot>_sim_<controller>_<weighting>_<hold>`` (``_posture`` appended for
+    "reference").
     """
-    _check_structure(controller, weighting, hold)
+    _check_structure(controller, weighting, hold, posture)
     n = robot.nq
     nx, nr, npar = _size(state_layout(n)), _size(reference_layout(n)), \
         _size(parameter_layout(n))
@@ -343,13 +361,13 @@ def step_function(robot, controller: str = "workspace-dynamic",
     ref_names = ("ref",) if hold == "zoh" else ("ref", "ref_mid", "ref_next")
     refs = [ca.SX.sym(name, nr) for name in ref_names]
     dt = p[parameter_layout(n)["dt"][0]]
-    tau0, f_ff, f_pd, raw0 = _controller(robot, controller, weighting, x, refs[0], p)
+    tau0, f_ff, f_pd, raw0 = _controller(robot, controller, weighting, x, refs[0], p, posture)
     applied0, _ = _lagged(x, tau0, p, n)
 
     def torque(xs, stage):
         if hold == "zoh":
             return tau0
-        return _controller(robot, controller, weighting, xs, refs[stage], p)[0]
+        return _controller(robot, controller, weighting, xs, refs[stage], p, posture)[0]
 
     k1 = _rhs(robot, x, tau0, p)
     x2 = x + dt / 2 * k1
@@ -361,7 +379,8 @@ def step_function(robot, controller: str = "workspace-dynamic",
     k4 = _rhs(robot, x4, tau4, p)
     x_next = _finish(x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4), tau4, p, n)
     y = ca.vertcat(tau0, applied0, f_ff, f_pd, raw0)
-    name = f"{robot.name}_sim_{controller.replace('-', '_')}_{weighting}_{hold}"
+    name = f"{robot.name}_sim_{controller.replace('-', '_')}_{weighting}_{hold}" + \
+        _posture_suffix(posture)
     outs = ca.cse([ca.densify(x_next), ca.densify(y)])  # jointly: y shares the controller
     return ca.Function(name, [x, *refs, p], outs,
                        ["x", *ref_names, "p"], ["x_next", "y"])
@@ -369,19 +388,21 @@ def step_function(robot, controller: str = "workspace-dynamic",
 
 @functools.cache
 def controller_function(robot, controller: str = "workspace-dynamic",
-                        weighting: str = "inertia_diagonal") -> ca.Function:
+                        weighting: str = "inertia_diagonal", posture: str = "fixed") -> ca.Function:
     """The controller part of the step alone, ``(x, ref, p) -> y`` (y as in
     :func:`step_function`: tau_cmd, tau_applied, f_ff, f_pd, tau_unclipped at x), for driving
     another plant (``simulate(..., plant="mujoco")``) with the same controller, measurement model
-    and parameters. Named ``<robot>_ctrl_<controller>_<weighting>``."""
-    _check_structure(controller, weighting, "zoh")
+    and parameters. Named ``<robot>_ctrl_<controller>_<weighting>`` (``_posture``: the posture of
+    :data:`POSTURES` is "reference")."""
+    _check_structure(controller, weighting, "zoh", posture)
     n = robot.nq
     x = ca.SX.sym("x", _size(state_layout(n)))
     ref = ca.SX.sym("ref", _size(reference_layout(n)))
     p = ca.SX.sym("p", _size(parameter_layout(n)))
-    tau, f_ff, f_pd, raw = _controller(robot, controller, weighting, x, ref, p)
+    tau, f_ff, f_pd, raw = _controller(robot, controller, weighting, x, ref, p, posture)
     applied, _ = _lagged(x, tau, p, n)
-    return ca.Function(f"{robot.name}_ctrl_{controller.replace('-', '_')}_{weighting}",
+    return ca.Function(f"{robot.name}_ctrl_{controller.replace('-', '_')}_{weighting}"
+                       + _posture_suffix(posture),
                        [x, ref, p], [ca.densify(ca.cse(ca.vertcat(tau, applied, f_ff, f_pd,
                                                                   raw)))],
                        ["x", "ref", "p"], ["y"])
@@ -409,7 +430,8 @@ def observation_function(robot) -> ca.Function:
 
 
 @functools.cache
-def run_function(robot, controller: str, weighting: str, hold: str, steps: int) -> ca.Function:
+def run_function(robot, controller: str, weighting: str, hold: str, steps: int,
+                 posture: str = "fixed") -> ca.Function:
     """A whole run as ONE casadi.Function, the ``mapaccum`` of :func:`step_function`:
 
     ``(x0, refs, p) -> (x, y, e)`` with refs (28 + 3n, steps + 1) the reference at t_0..t_K
@@ -418,7 +440,7 @@ def run_function(robot, controller: str, weighting: str, hold: str, steps: int) 
     (:func:`observation_function`) of every state."""
     if not (isinstance(steps, int) and steps >= 1):
         raise ValueError(f"steps: expected a positive int, got {steps!r}")
-    step = step_function(robot, controller, weighting, hold)
+    step = step_function(robot, controller, weighting, hold, posture)
     nx, nr, npar = step.size1_in(0), step.size1_in(1), step.size1_in(step.n_in() - 1)
     x0, p = ca.MX.sym("x0", nx), ca.MX.sym("p", npar)
     width = steps + 1 if hold == "zoh" else 2 * steps + 1
@@ -438,9 +460,10 @@ def run_function(robot, controller: str, weighting: str, hold: str, steps: int) 
 
 
 @functools.cache
-def compiled_run(robot, controller: str, weighting: str, hold: str, steps: int) -> CFunction:
+def compiled_run(robot, controller: str, weighting: str, hold: str, steps: int,
+                 posture: str = "fixed") -> CFunction:
     """The generated C of :func:`run_function` (symse3.codegen; cached on disk by content),
     called through ctypes (:class:`symse3.codegen.CFunction`; safe from several threads)."""
-    f = run_function(robot, controller, weighting, hold, steps)
+    f = run_function(robot, controller, weighting, hold, steps, posture)
     lib = codegen.build([f], f.name())
     return CFunction(lib.library, f)

@@ -109,14 +109,35 @@ def test_tracked_by_the_joint_controller_within_the_limits(limited, tight):
 
 def test_tracked_by_the_workspace_controller(limited, tight):
     """Its end-effector curve is a reference for the workspace controller (dynamic pull-back),
-    tracked to the same accuracy in the paper's ideal plant. That controller resolves the
-    redundancy by its own weighted pseudoinverse, not by the OCP's joints, so the OCP's limits
-    do not carry over to it (measured: joint 5 to 107.7 deg, the shoulder torque to 1.18x its
-    limit; with the plant's limits on it saturates and loses the task: docs/ocp.md)."""
+    tracked to the same accuracy in the paper's ideal plant. With its fixed posture that
+    controller resolves the redundancy by its own weighted pseudoinverse, not by the OCP's
+    joints, so the OCP's limits do not carry over to it (measured: joint 5 to 107.7 deg, the
+    shoulder torque to 1.18x its limit; with the plant's limits on it saturates and loses the
+    task: docs/ocp.md). The next test gives it the OCP's joints as its posture."""
     m = limited
     res = sim.simulate(tight, reference=m.curve, controller="workspace-dynamic", q0=m.q[0],
                        dq0=m.dq[0], limits=False, limit_handling=control.Limits.off())
     assert res.pose_error_angle.max() < 2e-4 and res.pose_error_translation.max() < 1e-4
+
+
+def test_tracked_by_the_workspace_controller_with_its_joints_as_posture(limited, tight):
+    """With the OCP's joints as the moving null-space posture (``posture="reference"``: their
+    accelerations fed forward, the self-motion damped relative to theirs), the workspace
+    controller follows the OCP's redundancy resolution too: in the plant with its limits on
+    (hard stops, saturating actuators) and the controller's saturation on, the end effector
+    tracks to the paper reference's accuracy, every joint stays in its range, every torque
+    within its limit, and the joints stay within 1e-3 of the OCP's (measured: 8.7e-5 rad,
+    3.6e-5 m, 4e-4)."""
+    m = limited
+    res = sim.simulate(tight, reference=m.curve, controller="workspace-dynamic", q0=m.q[0],
+                       posture="reference")
+    assert res.pose_error_angle.max() < 2e-4 and res.pose_error_translation.max() < 1e-4
+    assert np.all(res.q >= tight.lower - 1e-6) and np.all(res.q <= tight.upper + 1e-6)
+    assert np.all(np.abs(res.tau) <= tight.effort_limit * (1 + 1e-12))
+    assert np.abs(res.q - m.curve.joints(res.times)[0]).max() < 1e-3
+    with pytest.raises(ValueError, match="joints"):
+        sim.simulate(tight, reference=sim.paper_reference(tight), q0=Q0, posture="reference",
+                     duration=0.01)
 
 
 def test_planner_re_solves_to_the_ipopt_optimum(tight, limited, task):

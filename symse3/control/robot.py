@@ -79,7 +79,7 @@ def workspace_torque_expressions(robot, q, dq, g, X, gr, Xr, dXr, K1, K2, KD, w,
                                  d_null, q_nominal, pullback: str = "dynamic",
                                  weighting: str = "inertia_diagonal", tau_max=None,
                                  k_limit=None, limit_margin=None, sr_damping=None, sr_mu0=0.005,
-                                 sr_length=0.5) -> dict:
+                                 sr_length=0.5, dq_nominal=None, ddq_nominal=None) -> dict:
     """The workspace controller of Prop. 3 pulled back to the joints (eqs. 18-21), as SX.
 
     ``q, dq``: the joints as the robot measures them (encoders, odometry), used for the model
@@ -90,7 +90,11 @@ def workspace_torque_expressions(robot, q, dq, g, X, gr, Xr, dXr, K1, K2, KD, w,
     ``ddq_0 = -k_null (q - q_nominal) - d_null N dq + joint-limit term`` (:func:`null_space_term`
     with ``dq_ref = J^# J dq``: the damped velocity is the self-motion;
     :func:`symse3.limits.joint_limit_term` with ``k_limit``, ``limit_margin``, if given) and W
-    from :func:`joint_weights`. ``sr_damping`` (with ``sr_mu0``, ``sr_length``): the damped
+    from :func:`joint_weights`. A posture that moves (``dq_nominal``, ``ddq_nominal``: e.g. the
+    joints of an optimised motion, :func:`symse3.ocp.solve_robot_motion`) adds its acceleration
+    and damps the self-motion relative to its own, ``ddq_0 = ddq_nominal - k_null (q -
+    q_nominal) - d_null N (dq - dq_nominal)``, so the redundancy follows it.
+    ``sr_damping`` (with ``sr_mu0``, ``sr_length``): the damped
     pseudoinverse of :func:`symse3.redundancy.singularity_damping` (None: undamped).
     ``tau_max``: the torque is clipped to it (:func:`symse3.limits.saturate`; None: not
     clipped). Returns {"tau", "tau_unclipped", "f_ff", "f_pd", "phi", "mu"} (mu: the normalised
@@ -118,6 +122,8 @@ def workspace_torque_expressions(robot, q, dq, g, X, gr, Xr, dXr, K1, K2, KD, w,
     sr_damping, sr_mu0, sr_length : optional
         The singularity-robust damping of :func:`symse3.redundancy.singularity_damping` (None:
         undamped).
+    dq_nominal, ddq_nominal : (n,) casadi.SX, optional
+        The rate and acceleration of a moving posture q_nominal (None: a fixed posture).
 
     Returns
     -------
@@ -157,6 +163,8 @@ def workspace_torque_expressions(robot, q, dq, g, X, gr, Xr, dXr, K1, K2, KD, w,
         Jp, mu, _ = _damped_pinv(J, W, sr_damping, sr_mu0, sr_length)
     self_motion = dq - Jp @ (J @ dq)
     null = -k_null * (q - q_nominal) - d_null * self_motion
+    if dq_nominal is not None:  # a posture trajectory: its self-motion rate, its acceleration
+        null = null + d_null * (dq_nominal - Jp @ (J @ dq_nominal)) + ddq_nominal
     if k_limit is not None:
         null = null + limits.joint_limit_term(q, robot.lower, robot.upper, k_limit, limit_margin)
     f_ff = _feedforward(g, X, gr, Xr, dXr)
