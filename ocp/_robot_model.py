@@ -185,9 +185,12 @@ class RobotModel(_stages.Model):
     @functools.cached_property
     def _stage_functions(self) -> tuple[ca.Function, ca.Function]:
         """One stage's first-order blocks ``(x, u, p) -> (l, l_xu, f, f_xu, c, c_xu)`` and its
-        Hessian ``(x, u, p, lam_f, lam_c, sigma) -> H``, mapped over the stages: every block of
-        a stage is assembled next to its points, so the generated code never rearranges the
-        blocks of all stages (vertcat of (., nxu N) matrices is a transpose in CasADi)."""
+        Hessian ``(x, u, p, lam_f, lam_c, sigma) -> H``, mapped over the stages, for the model
+        generated to C as a whole (``compiled=False``): every block of a stage is assembled
+        next to its points, so the generated code never rearranges the blocks of all stages (a
+        vertcat of (., nxu N) matrices is a transpose in CasADi: a third of an interior-point
+        iteration). In the virtual machine (``compiled``: IPOPT's NLP) calls stage by stage cost
+        more than those rearrangements, so :meth:`stage` assembles all stages at once there."""
         n, L = self.robot.nq, self.layout
         x, u, p = ca.MX.sym("x", L.nx), ca.MX.sym("u", L.nu), ca.MX.sym("p", L.nps)
         h, eps = p[0], p[1]

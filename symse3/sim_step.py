@@ -55,7 +55,7 @@ from symse3._dual import check_real
 from symse3.codegen import CFunction
 from symse3.limits import NO_PLANT_LIMITS, PlantLimits
 
-__all__ = ["CONTROLLERS", "HOLDS", "Gains", "Disturbances", "parameter_layout",
+__all__ = ["CONTROLLERS", "HOLDS", "POSTURES", "Gains", "Disturbances", "parameter_layout",
            "reference_layout", "state_layout", "pack_parameters", "packing_functions",
            "step_function", "controller_function", "observation_function", "run_function",
            "compiled_run"]
