@@ -28,14 +28,11 @@ array([2., 0., 0.])
 
 from __future__ import annotations
 
-import functools
-import math
-
 import casadi as ca
 import numpy as np
 
-from symse3 import se3, so3
-from symse3._dual import check_numeric, check_symbolic, dual, is_symbolic, spec
+from symse3 import _geodesic, se3, so3
+from symse3._dual import check_numeric, dual, is_symbolic, spec
 
 __all__ = ["Metric", "structure_constants", "double_geodesic", "ad_invariant", "rigid_body"]
 
@@ -178,7 +175,7 @@ class Metric:
         self.is_positive_definite = bool(eig[0] > 0)
         self.structure = _structure_of(self.M)
         self._functions: dict[str, ca.Function] = {}
-        self._integrators = {}
+        self._geodesics = _geodesic.GeodesicSolver(self, _euler_poincare)
 
     def __repr__(self):
         return f"Metric(structure={self.structure!r}, M=\n{self.M!r})"
@@ -507,11 +504,12 @@ class Metric:
         * M_dg (eq. 6): ``(R0 exp(t omega0^), p0 + t R0 v0)``, the rotation geodesic and the
           straight line with constant spatial velocity ``R0 v0`` (whatever alpha, beta).
         * M_Ad (eq. 5): the screw motion ``g0 exp(t X0)``.
-        * any other M, or ``method="rkmk4"``: the order-4 Runge-Kutta-Munthe-Kaas integrator of
-          :meth:`_rkmk4_step` with ``g_{k+1} = g_k exp(u_k)``. With ``steps=None`` the step
-          count is doubled until two solutions differ by less than ``15 tol`` (so the estimated
-          error of the returned one is below ``tol``); ``steps=N`` uses N steps over
-          ``[0, max |t|]``. For symbolic input ``steps`` defaults to 128 (fixed).
+        * any other M, or ``method="rkmk4"``: the order-4 Runge-Kutta-Munthe-Kaas integrator
+          (``symse3._geodesic.rkmk4_step``) with ``g_{k+1} = g_k exp(u_k)``. With
+          ``steps=None`` the step count is doubled until two solutions differ by less than
+          ``15 tol`` (so the estimated error of the returned one is below ``tol``);
+          ``steps=N`` uses N steps over ``[0, max |t|]``. For symbolic input ``steps``
+          defaults to 128 (fixed).
 
         Parameters
         ----------
@@ -546,7 +544,7 @@ class Metric:
         array([[0., 0., 0.],
                [1., 0., 0.]])
         """
-        return self._geodesic(g0, X0, t, method, steps, tol)[0]
+        return self._geodesics.solve(g0, X0, t, method, steps, tol)[0]
 
     def geodesic_twist(self, X0, t, *, method="auto", steps=None, tol=1e-11):
         """The body twist ``g^-1 gdot`` along :meth:`geodesic` (independent of g0): X0 for M_Ad,
@@ -576,170 +574,8 @@ class Metric:
         >>> ad_invariant().geodesic_twist([0, 0, 1.0, 1.0, 0, 0], 2.0)   # screw motions: constant
         array([0., 0., 1., 1., 0., 0.])
         """
-        return self._geodesic(np.eye(4) if not is_symbolic(X0, t) else ca.DM.eye(4), X0, t,
-                              method, steps, tol)[1]
-
-    def _geodesic(self, g0, X0, t, method, steps, tol):
-        if method not in ("auto", "rkmk4"):
-            raise ValueError(f"method: expected 'auto' or 'rkmk4', got {method!r}")
-        closed = self.structure if method == "auto" else None
-        if is_symbolic(g0, X0, t):
-            args = ((g0, "pose", "g0"), (X0, "vec6", "X0"), (t, "scalar", "t"))
-            g0, X0, t = (check_symbolic(a, k, n) if isinstance(a, (ca.SX, ca.MX))
-                         else ca.DM(check_numeric(a, k, n)) for a, k, n in args)
-            if closed:
-                return _closed_geodesic(closed, g0, X0, t)
-            n = 128 if steps is None else _check_steps(steps)
-            g, X = self._integrator(n)(g0, X0, ca.repmat(t / n, 1, n))
-            return g[:, -4:], X[:, -1]
-        g0 = check_numeric(g0, "pose", "g0")
-        X0 = check_numeric(X0, "vec6", "X0")[:, 0]
-        ts = np.asarray(t, dtype=float)
-        if ts.ndim > 1 or not np.all(np.isfinite(ts)):
-            raise ValueError(f"t: expected a finite float or 1-d array of times, got {t!r}")
-        tv = np.atleast_1d(ts)
-        if closed:
-            f = _closed_function(closed).map(tv.size)
-            g, X = f(g0, X0, tv[None, :])
-            g, X = np.asarray(g), np.asarray(X)
-        else:
-            g, X = self._integrate(g0, X0, tv, steps, tol)
-        poses = g.reshape(4, tv.size, 4).transpose(1, 0, 2)
-        twists = X.T
-        if not (np.all(np.isfinite(poses)) and np.all(np.isfinite(twists))):
-            raise ValueError("geodesic: the Euler-Poincare solution is not finite (blow-up)")
-        return (poses[0], twists[0]) if ts.ndim == 0 else (poses, twists)
-
-    @staticmethod
-    def _rkmk4_step_builder(ep):
-        """One step of RKMK4 for ``gdot = g X``, ``M Xdot = coad(X) M X``: classical RK4 on
-        ``(u, X)`` with ``udot = J_r(u)^-1 X`` (exact inverse right Jacobian = dexp^-1), u(0) = 0,
-        then ``g <- g exp(u(h))``. Order 4 in g and X; g stays on SE(3) up to rounding."""
-        g, X, h = ca.SX.sym("g", 4, 4), ca.SX.sym("X", 6), ca.SX.sym("h")
-
-        def rhs(u, Y):
-            return se3.right_jacobian_inv(u) @ Y, ep(Y)
-
-        k1u, k1x = X, ep(X)
-        k2u, k2x = rhs(0.5 * h * k1u, X + 0.5 * h * k1x)
-        k3u, k3x = rhs(0.5 * h * k2u, X + 0.5 * h * k2x)
-        k4u, k4x = rhs(h * k3u, X + h * k3x)
-        u = h / 6 * (k1u + 2 * k2u + 2 * k3u + k4u)
-        Xn = X + h / 6 * (k1x + 2 * k2x + 2 * k3x + k4x)
-        return ca.Function("metric_rkmk4_step", [g, X, h], [se3.compose(g, se3.exp(u)), Xn],
-                           ["g", "X", "h"], ["g_next", "X_next"])
-
-    def _integrator(self, n: int) -> ca.Function:
-        """n RKMK4 steps as one mapaccum Function (g0, X0, H[1 x n]) -> (g_k, X_k), k = 1..n."""
-        # local names, not a second lookup: another thread may prune the cache in between
-        integrator = self._integrators.get(n)
-        if integrator is None:
-            step = self._integrators.get("step")
-            if step is None:
-                M, Minv = ca.DM(self.M), ca.DM(self.Minv)  # the expression of Prop. 2
-                step = self._integrators["step"] = self._rkmk4_step_builder(
-                    lambda Y: _euler_poincare(M, Minv, Y, ca.DM.zeros(6)))
-            if len(self._integrators) > 32:    # bound the cache (keep the step)
-                self._integrators = {k: v for k, v in self._integrators.items()
-                                     if isinstance(k, str)}
-            integrator = self._integrators[n] = step.mapaccum(f"metric_rkmk4_{n}", n, 2)
-        return integrator
-
-    def _integrate(self, g0, X0, tv, steps, tol):
-        """RKMK4 solution at the times tv (any signs, any order): backward times use the
-        reversed geodesic, ``g(-s; X0) = g(s; -X0)``, ``X(-s; X0) = -X(s; -X0)``."""
-        g = np.zeros((4, tv.size, 4))
-        X = np.zeros((6, tv.size))
-        for sign in (1.0, -1.0):     # the two half-lines, not a loop over steps
-            idx = np.flatnonzero(tv >= 0) if sign > 0 else np.flatnonzero(tv < 0)
-            if idx.size == 0:
-                continue
-            gs, Xs = self._integrate_forward(g0, sign * X0, sign * tv[idx], steps, tol)
-            g[:, idx, :] = gs.reshape(4, -1, 4)
-            X[:, idx] = sign * Xs
-        return g.reshape(4, -1), X
-
-    def _integrate_forward(self, g0, X0, tv, steps, tol):
-        """States at the times tv >= 0: segments between sorted times, m steps each (one
-        mapaccum over all n*m steps; the output columns at segment ends are returned)."""
-        order = np.argsort(tv, kind="stable")
-        ts = tv[order]
-        seg = np.diff(np.concatenate([[0.0], ts]))
-        T = ts[-1]
-        if T == 0:
-            return np.tile(g0, (1, tv.size)), np.tile(X0[:, None], (1, tv.size))
-
-        def solve(n_total):
-            m = max(1, math.ceil(n_total * seg.max() / T - 1e-9))
-            H = np.repeat(seg / m, m)[None, :]
-            gk, Xk = self._integrator(H.size)(g0, X0, H)
-            gk, Xk = np.asarray(gk), np.asarray(Xk)
-            ends = (np.arange(ts.size) + 1) * m - 1
-            gsel = gk.reshape(4, -1, 4)[:, ends, :].reshape(4, -1)
-            return gsel, Xk[:, ends]
-
-        if steps is not None:
-            gs, Xs = solve(_check_steps(steps))
-        else:
-            n = self._initial_steps(X0, T)
-            gs, Xs = solve(n)
-            xscale = max(1.0, np.max(np.abs(X0)))
-            while True:
-                if n * ts.size > 2 ** 21:
-                    raise ValueError(f"geodesic: the RKMK4 integrator did not reach tol={tol:g} "
-                                     f"with {n} steps on [0, {T:g}]")
-                g2, X2 = solve(2 * n)
-                if not (np.all(np.isfinite(g2)) and np.all(np.isfinite(X2))):
-                    raise ValueError("geodesic: the Euler-Poincare solution is not finite")
-                diff = max(np.max(np.abs(g2 - gs)) / max(1.0, np.max(np.abs(g2[:3, 3::4]))),
-                           np.max(np.abs(X2 - Xs)) / xscale)
-                n, gs, Xs = 2 * n, g2, X2
-                if diff < 15 * tol:
-                    break
-        inv = np.empty_like(order)
-        inv[order] = np.arange(order.size)
-        return gs.reshape(4, -1, 4)[:, inv, :].reshape(4, -1), Xs[:, inv]
-
-    def _initial_steps(self, X0, T):
-        """A first step count from the rate ``rho = |X0| + |d(EP)/dX (X0)|`` (h rho = 0.05)."""
-        J = np.asarray(self._ep_jacobian()(X0))
-        rho = np.linalg.norm(X0) + np.linalg.norm(J, 2)
-        return int(2 ** math.ceil(math.log2(max(8.0, T * rho / 0.05))))
-
-    def _ep_jacobian(self) -> ca.Function:
-        """d(EP)/dX, from the same Function as :meth:`euler_poincare` (built once)."""
-        jac = self._integrators.get("ep_jacobian")
-        if jac is None:
-            ep = self.function("euler_poincare")
-            X = ca.SX.sym("X", 6)
-            J = ca.jacobian(ep(X, ca.DM.zeros(6)), X)
-            jac = self._integrators["ep_jacobian"] = ca.Function("metric_ep_jacobian", [X], [J])
-        return jac
-
-
-def _check_steps(steps) -> int:
-    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
-        raise ValueError(f"steps: expected a positive integer, got {steps!r}")
-    return int(steps)
-
-
-def _closed_geodesic(structure, g0, X0, t):
-    """Closed-form geodesic and body twist at time t (expressions)."""
-    if structure == "ad_invariant":
-        return se3.compose(g0, se3.exp(t * X0)), X0
-    w, v = X0[:3], X0[3:]
-    R0, p0 = g0[:3, :3], g0[:3, 3]
-    Rt = so3.exp(t * w)
-    g = ca.vertcat(ca.horzcat(R0 @ Rt, p0 + t * (R0 @ v)), ca.DM([[0, 0, 0, 1]]))
-    return g, ca.vertcat(w, Rt.T @ v)
-
-
-@functools.cache
-def _closed_function(structure) -> ca.Function:
-    g0, X0, t = ca.SX.sym("g0", 4, 4), ca.SX.sym("X0", 6), ca.SX.sym("t")
-    g, X = _closed_geodesic(structure, g0, X0, t)
-    return ca.Function(f"metric_geodesic_{structure}", [g0, X0, t], [g, X],
-                       ["g0", "X0", "t"], ["g", "X"])
+        return self._geodesics.solve(np.eye(4) if not is_symbolic(X0, t) else ca.DM.eye(4), X0,
+                                     t, method, steps, tol)[1]
 
 
 def double_geodesic(alpha=1.0, beta=1.0) -> Metric:
