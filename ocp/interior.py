@@ -326,46 +326,69 @@ def _iteration(model: _stages.Model, n_eq: int, sb, tb) -> ca.Function:
     Ds, Dt, Bs, Bt = sym("Ds", 4 * m_s, N), sym("Dt", 4 * m_t), sym("Bs", 4 * m_s, N), \
         sym("Bt", 4 * m_t)
     free, rho, delta, mu_min = sym("free", nx), sym("rho"), sym("delta"), sym("mu_min")
-    zs_all = _split(Ds, m_s)[3] - _split(Ds, m_s)[2]
-    zt_all = _split(Dt, m_t)[3] - _split(Dt, m_t)[2]
+    zs = _split(Ds, m_s)[3] - _split(Ds, m_s)[2]
+    zt = _split(Dt, m_t)[3] - _split(Dt, m_t)[2]
     # the model's blocks at (X, U) with the multipliers of the gaps, path and terminal rows
     d = ca.densify
     S, T = model.stage(X[:, :N], U, P), model.terminal(X[:, N], pt)
-    H = d(model.stage_hessian(X[:, :N], U, P, lam, zs_all[:L.ng, :], 1.0))
-    HN = d(model.terminal_hessian(X[:, N], pt, ca.vertcat(nu, zt_all[:L.nt - n_eq]), 1.0))
-    l_xu, f_xu, cN, cN_x = d(S["l_xu"]), d(S["f_xu"]), d(T["c"]), d(T["c_x"])
+    H = d(model.stage_hessian(X[:, :N], U, P, lam, zs[:L.ng, :], 1.0))
+    HN = d(model.terminal_hessian(X[:, N], pt, ca.vertcat(nu, zt[:L.nt - n_eq]), 1.0))
+    cN, cN_x = d(T["c"]), d(T["c_x"])
     # the inequality rows and their Jacobians
     cs = ca.vertcat(d(S["c"]), X[list(sb), :N] if len(sb) else ca.MX(0, N))
     Js = _with_selection(L.ng, nxu, sb).map(N)(d(S["c_xu"]))
     ct = ca.vertcat(cN[n_eq:], X[list(tb), N] if len(tb) else ca.MX(0, 1))
     Jt = ca.vertcat(cN_x[n_eq:, :], _selection(tb, nx))
     groups = [_Group(cs, Ds, Bs, m_s), _Group(ct, Dt, Bt, m_t)]
-    # residuals at (X, U)
-    gaps, eq = d(S["f"]) - X[:, 1:], cN[:n_eq]
-    F_sp = _stages.blocks(S["f_xu"], nxu, N)[1]
-    J_sp = _row_sparsity(S, L, sb)
-    stationarity = _stationarity(nx, nxu, F_sp, J_sp).map(N)
+    sp = (_stages.blocks(S["f_xu"], nxu, N)[1], _row_sparsity(S, L, sb))
+    # the Newton system: gradient, dynamics [A B], gaps; terminal gradient, equalities
+    base = [d(S["l_xu"]), d(S["f_xu"]), d(S["f"]) - X[:, 1:], d(T["l_x"]), cN_x[:n_eq, :],
+            cN[:n_eq]]
+    residuals = _residuals(L, groups, base, Js, Jt, lam, nu, zs, zt, free, sp)
+    step, target, finite = _mehrotra(L, n_eq, groups, base, H, HN, Js, Jt, free, rho, delta,
+                                     mu_min, residuals[3], sp)
+    ap, dx, du, lam_n, nu_n, new = step
+    cost = ca.sum2(d(S["l"])) + d(T["l"])
+    names_in = ["X", "U", "P", "pt", "lam", "nu", "Ds", "Dt", "Bs", "Bt", "free", "rho", "delta",
+                "mu_min"]
+    return ca.Function(
+        f"ip_iteration_{nx}_{L.nu}_{N}",
+        [X, U, P, pt, lam, nu, Ds, Dt, Bs, Bt, free, rho, delta, mu_min],
+        [residuals, cost, cs, ct, X + ap * dx, U + ap * du, lam + ap * (lam_n - lam),
+         nu + ap * (nu_n - nu), d(new[0]), d(new[1]), target, finite], names_in,
+        list(_OUTPUTS))
+
+
+def _residuals(L, groups, base, Js, Jt, lam, nu, zs, zt, free, sp) -> ca.MX:
+    """(primal, dual, complementarity, mean complementarity) at the current point: the gaps,
+    the terminal equalities and the slack equations; the stationarity of the Lagrangian in every
+    (x_k, u_k) and in x_N; the largest and the mean s z of the bounded pairs."""
+    N, nx = L.N, L.nx
+    l_xu, f_xu, gaps, lN_x, C, eq = base
+    stationarity = _stationarity(nx, L.nxu, *sp).map(N)
     stat = stationarity(l_xu, ca.project(f_xu, stationarity.sparsity_in(1)), lam,
-                        ca.project(Js, stationarity.sparsity_in(3)), zs_all)
+                        ca.project(Js, stationarity.sparsity_in(3)), zs)
     stat_x = stat[:nx, :] - ca.horzcat(ca.MX.zeros(nx, 1), lam[:, :N - 1])
     stat_x = ca.horzcat(free * stat_x[:, 0], stat_x[:, 1:])
-    statN = d(T["l_x"]) - lam[:, N - 1] + cN_x[:n_eq, :].T @ nu + Jt.T @ zt_all
+    statN = lN_x - lam[:, N - 1] + C.T @ nu + Jt.T @ zt
     primal = _largest([ca.fabs(gaps), ca.fabs(eq)] + [ca.fabs(r) for g in groups
                                                         for r in (g.rl, g.ru)])
     dual = _largest([ca.fabs(stat_x), ca.fabs(stat[nx:, :]), ca.fabs(statN)])
     comp = _largest([ca.fabs(c) for g in groups for c in g.complementarity()])
-    mu = _mean(groups)
-    # Mehrotra's predictor (one factorisation) and corrector (a re-solve)
-    first, again = _step_functions(L, n_eq, m_s, m_t, F_sp, J_sp)
-    base = [l_xu, f_xu, gaps, d(T["l_x"]), cN_x[:n_eq, :], eq]
+    return ca.vertcat(primal, dual, comp, _mean(groups))
+
+
+def _mehrotra(L, n_eq, groups, base, H, HN, Js, Jt, free, rho, delta, mu_min, mu, sp):
+    """Mehrotra's predictor (one factorisation, mu = 0) and corrector (a re-solve with the
+    target ``sigma mu - ds_aff dz_aff``), cut by the fraction-to-boundary rule: ((alpha_primal,
+    dx, du, lam, nu, the new (s, z) of each group), the target, ``finite``)."""
+    first, again = _step_functions(L, n_eq, groups[0].c.size1(), groups[1].c.size1(), *sp)
     zero = ca.MX(0)
     aff = first(H, *base[:3], HN, *base[3:], Js, groups[0].sigma(), groups[0].gamma(zero, zero),
                 Jt, groups[1].sigma(), groups[1].gamma(zero, zero), free, rho, delta)
     affine = [g.steps(dc, zero, zero) for g, dc in zip(groups, aff[4:6], strict=True)]
     ap, ad = _step_sizes(groups, affine, 1.0)
-    mu_aff = _mean(groups, [[v + (ap if i < 2 else ad) * s for i, (v, s) in
-                             enumerate(zip(g.values(), st, strict=True))]
-                            for g, st in zip(groups, affine, strict=True)])
+    mu_aff = _mean(groups, _moved(groups, affine, ap, ad))
     centring = ca.fmin(1, (mu_aff / ca.fmax(mu, 1e-300)) ** 3)
     target = ca.fmax(mu_min, ca.if_else(mu > 0, mu * centring, mu_min))
     mus = [(target - a[0] * a[2], target - a[1] * a[3]) for a in affine]
@@ -373,20 +396,17 @@ def _iteration(model: _stages.Model, n_eq: int, sb, tb) -> ca.Function:
                  *aff[6:])
     steps = [g.steps(dc, *m) for g, dc, m in zip(groups, corr[4:6], mus, strict=True)]
     ap, ad = _step_sizes(groups, steps, _TAU)
-    new = [ca.vertcat(*[v + (ap if i < 2 else ad) * s for i, (v, s) in
-                        enumerate(zip(g.values(), st, strict=True))])
-           for g, st in zip(groups, steps, strict=True)]
+    new = [ca.vertcat(*v) for v in _moved(groups, steps, ap, ad)]
     dx, du, lam_n, nu_n = corr[:4]
     finite = 0 * (_total([dx, du, lam_n, nu_n, *aff[:4]]) + ap + ad)
-    cost = ca.sum2(d(S["l"])) + d(T["l"])
-    names_in = ["X", "U", "P", "pt", "lam", "nu", "Ds", "Dt", "Bs", "Bt", "free", "rho", "delta",
-                "mu_min"]
-    return ca.Function(
-        f"ip_iteration_{nx}_{L.nu}_{N}",
-        [X, U, P, pt, lam, nu, Ds, Dt, Bs, Bt, free, rho, delta, mu_min],
-        [ca.vertcat(primal, dual, comp, mu), cost, cs, ct, X + ap * dx, U + ap * du,
-         lam + ap * (lam_n - lam), nu + ap * (nu_n - nu), d(new[0]), d(new[1]), target,
-         finite], names_in, list(_OUTPUTS))
+    return (ap, dx, du, lam_n, nu_n, new), target, finite
+
+
+def _moved(groups, steps, ap, ad):
+    """Per group (s_l, s_u, z_l, z_u) after the steps: slacks by ap, duals by ad."""
+    return [[v + (ap if i < 2 else ad) * s for i, (v, s) in
+             enumerate(zip(g.values(), st, strict=True))]
+            for g, st in zip(groups, steps, strict=True)]
 
 
 def _with_selection(ng: int, nxu: int, sb) -> ca.Function:
