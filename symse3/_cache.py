@@ -45,8 +45,8 @@ def _usable_cache(configured: Path) -> Path:
     for candidate in (configured, Path(tempfile.gettempdir()) / f"symse3-cache-{_user()}"):
         try:
             candidate.mkdir(parents=True, exist_ok=True)
-            with tempfile.TemporaryFile(dir=candidate):
-                pass
+            with tempfile.TemporaryFile(dir=candidate) as probe:
+                probe.write(b"symse3")              # a folder we may list but not write fails
         except OSError as err:
             reason = err
             continue
