@@ -49,7 +49,6 @@ class RobotPlanner:
         self.tol, self.max_iter = check_real(tol, "tol"), int(max_iter)
         n = robot.nq
         t0 = time.perf_counter()
-        self.model = RobotModel(robot, self.N, self.metric, self.limits)
         nodes = np.arange(2 * n) if self.limits else np.zeros(0, int)
         generated = RobotModel(robot, self.N, self.metric, self.limits, compiled=False)
         self.ip = InteriorPoint(generated, 12, nodes, nodes, np.r_[np.zeros(2 * n), np.ones(n)],
@@ -90,7 +89,7 @@ class RobotPlanner:
 
     def _problem_data(self, q0, dq0, gf, Xf, T, hi, lo):
         """P, pt and the interior point's bounds from those of the IPOPT NLP."""
-        L, n = self.model.layout, self.robot.nq
+        L, n = self.ip.layout, self.robot.nq
         P = np.vstack([np.full(L.N, T / L.N), np.full(L.N, self.regularization)])
         pt = np.r_[gf[:3, :3].ravel(order="F"), gf[:3, 3], Xf]
         lbx, ubx, lbg, ubg = _robot._bounds(self.robot, L, q0, dq0, self.limits, hi, lo)
@@ -105,7 +104,7 @@ class RobotPlanner:
     def _duals_from_ipopt(self, motion, X, U, P, pt, bounds):
         """Interior-point duals from IPOPT's multipliers of the same NLP (``lam_g`` of the
         gaps, path and terminal rows; ``lam_x`` of the node bounds)."""
-        L, n = self.model.layout, self.robot.nq
+        L, n = self.ip.layout, self.robot.nq
         lam_g, lam_x = motion.stats["lam_g"], motion.stats["lam_x"]
         xi = L.x_index()[:, :2 * n] if self.limits else L.x_index()[:, :0]
         node = lam_x[xi].T
@@ -118,7 +117,7 @@ class RobotPlanner:
     def _interior(self, q0, dq0, gf, Xf, T):
         t0 = time.perf_counter()
         last, duals = self._last
-        L, n = self.model.layout, self.robot.nq
+        L, n = self.ip.layout, self.robot.nq
         hi, lo = last.stats["margin_hi"].copy(), last.stats["margin_lo"].copy()
         X = np.hstack([last.q, last.dq, last.ddq]).T.copy(order="F")
         U = last.jerk.T.copy(order="F")
