@@ -6,15 +6,16 @@ Each module here whose name starts with ``fig`` or ``study`` defines
 
 which writes its files (PNG and PDF for figures, CSV for tables, a JSON file of the numbers it
 measured) into ``out`` and returns their paths, and declares what the report shows of it
-(:mod:`symse3.report`): ``CAPTION`` (what the paper shows, what ours shows), ``NUMBERS``
-(``{key: (label, unit)}`` of its JSON numbers) and ``CLAIMS`` (a list of
+(:mod:`symse3.report`): ``CAPTION`` (what the paper shows, what ours shows), ``FIGURES``
+(``{image file name: caption}``: what each figure it writes shows and what to look for),
+``NUMBERS`` (``{key: (label, unit)}`` of its JSON numbers) and ``CLAIMS`` (a list of
 :class:`symse3.report.Claim`: the paper's statements it reproduces, each with the measured
 number that tests it and the criterion; these are the rows of the report's verdict table).
 ``python -m symse3.figures`` and ``symse3 reproduce`` run them all, in name order. A module
 that needs an optional package names its distribution in ``NEEDS`` (e.g. "example-robot-data"):
 without it, :func:`run` raises :class:`StepSkipped` and ``symse3 reproduce`` goes on without
-that step, saying why. The package
-is the repository's top-level folder ``figures/``, installed as ``symse3.figures``.
+that step, saying why in the report's verdict. The package is the repository's top-level
+folder ``figures/``, installed as ``symse3.figures``.
 """
 
 from __future__ import annotations
@@ -25,6 +26,9 @@ import io
 import pkgutil
 from importlib import metadata
 from pathlib import Path
+
+#: the extra of pyproject.toml that installs each optional package a step may need
+EXTRAS = {"example-robot-data": "robots"}
 
 
 class StepSkipped(Exception):
@@ -69,8 +73,9 @@ def run(name: str, out: Path, quick: bool = False, quiet: bool = False) -> list[
         try:
             metadata.distribution(needs)
         except metadata.PackageNotFoundError:
-            raise StepSkipped(f"{name} needs {needs}, which is not installed "
-                              f"(pip install {needs})") from None
+            raise StepSkipped(f"needs the optional package {needs}, which is not installed; "
+                              f"from a clone: python3 -m pip install -e '.[{EXTRAS[needs]}]'"
+                              ) from None
     out.mkdir(parents=True, exist_ok=True)
     with _silenced() if quiet else contextlib.nullcontext():
         return list(module.make(out, quick=quick))

@@ -113,7 +113,7 @@ def boundary_claim(stem: str) -> Claim:
     """Both cubics interpolate the boundary data: the De Casteljau construction (Section 3.2)."""
     return Claim("both curves take the boundary twists X0, Xf", "the De Casteljau cubic "
                  "interpolates g0, gf with the boundary velocities (Section 3.2)",
-                 key=f"{stem}_max_boundary_twist_error", at_most=1e-9)
+                 key=f"{stem}_max_boundary_twist_error", at_most=1e-9, kind="consistency")
 
 
 def _control_positions(case: Case, structure: str) -> np.ndarray:

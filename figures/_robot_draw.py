@@ -184,10 +184,10 @@ def nominal_claims(stem: str, figure: str) -> list[Claim]:
         Claim("the whole robot tracks the end-effector curve", f"nominal motion along the "
               f"De Casteljau curve by the IK of eq. (26) ({figure})",
               key=f"{stem}_max_pose_error_translation", at_most=1e-6),
-        Claim("the condition-number objective lowers the mean condition number",
+        Claim("the condition-number objective lowers the worst condition number by 5 % or more",
               "condition number as the secondary objective of the redundancy resolution",
-              key=f"{stem}_mean_condition_with_objective",
-              per=f"{stem}_mean_condition_without_objective", at_most=1.0),
+              key=f"{stem}_max_condition_with_objective",
+              per=f"{stem}_max_condition_without_objective", at_most=0.95),
         Claim("no joint leaves its limits", "(ours: the shipped model's joint limits)",
               key=f"{stem}_limit_violation", at_most=0.0),
     ]

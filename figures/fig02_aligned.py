@@ -22,6 +22,16 @@ screw geodesic couples the rotation into the translation. The dashed path is the
 the dotted polygon the control points.
 """
 
+FIGURES = {
+    "fig02_aligned.png": (
+        "The two De Casteljau cubics for aligned data (translation along both boundary "
+        "velocities, 150 deg rotation), with body frames at t = 0, T/8, ..., T. Look for: in (a) "
+        "the double-geodesic position path on the segment p0-pf (its distance from the line is at "
+        "rounding level); in (b) the screw path from the same data bending away from it; in (c) "
+        "how far apart the two position paths are along t (same rotation in both)."),
+}
+
+
 NUMBERS = COMPARE_NUMBERS
 CLAIMS = [
     Claim("the double-geodesic position path is a straight line", "a straight line "

@@ -17,6 +17,14 @@ curves are close, since the rotation component is weak compared with the transla
 with Figure 4 (same positions and position velocities, larger rotation).
 """
 
+FIGURES = {
+    "fig03_generic.png": (
+        "The two cubics for generic data with a small rotation (18 deg). Look for: the double- "
+        "geodesic (a) and screw (b) position paths nearly coincide; (c) their distance stays a "
+        "few centimetres, about 2 % of the 1.9 m travelled. Compare with Figure 4."),
+}
+
+
 NUMBERS = COMPARE_NUMBERS
 CLAIMS = [
     Claim("small rotation: the two position paths stay close", "the curves differ the more, "

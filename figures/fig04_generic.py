@@ -18,6 +18,15 @@ angular velocities: the double-geodesic position path is the same Bezier curve a
 (it ignores the rotation), the screw path is pulled far away from it.
 """
 
+FIGURES = {
+    "fig04_generic.png": (
+        "The positions and position velocities of Figure 3 with a large rotation and large "
+        "angular velocities. Look for: the double-geodesic position path (a) is the same curve as "
+        "in Figure 3 (it ignores the rotation); the screw path (b) is pulled far from it; (c) "
+        "their distance is several times Figure 3's."),
+}
+
+
 NUMBERS = COMPARE_NUMBERS
 CLAIMS = [
     Claim("large rotation: the two position paths differ much more than in Figure 3",
@@ -27,7 +36,8 @@ CLAIMS = [
     Claim("the double-geodesic position path ignores the rotation (the same as Figure 3's)",
           "the double-geodesic translation is the Bezier curve of the positions (Section 3.2)",
           key="fig04_generic_straightness_double_geodesic",
-          per="fig03_generic_straightness_double_geodesic", at_least=1 - 1e-5, at_most=1 + 1e-5),
+          per="fig03_generic_straightness_double_geodesic", at_least=1 - 1e-5, at_most=1 + 1e-5,
+          kind="consistency"),
     boundary_claim("fig04_generic"),
 ]
 

@@ -26,6 +26,16 @@ velocity, i.e. a first-order hold of the pose. (c) The position error of the pie
 curve against the smooth one for a range of dt: it decreases as dt^2.
 """
 
+FIGURES = {
+    "fig05_sample_and_hold.png": (
+        "First-order sample and hold (eqs. 24-25) of the Figure 2 curve at dt = 0.25. Look for: "
+        "(a) the screw arcs leave the straight line between samples and meet the smooth curve at "
+        "each sample; (b) the held twists V_k/dt (dashed, constant per interval) against the "
+        "smooth body twist; (c) the largest position error against dt on log axes, parallel to "
+        "the dt^2 reference (slope about 2)."),
+}
+
+
 NUMBERS = {
     "dt": ("sampling interval of panel (a)", "s"),
     "max_position_error": ("largest position error of the piecewise screw motion, panel (a)",
@@ -36,7 +46,7 @@ NUMBERS = {
 CLAIMS = [
     Claim("the piecewise screw motion passes through the samples", "g_k exp(s V_k) with "
           "V_k = log(g_k^-1 g_(k+1)) joins the samples (eqs. 24-25)", key="fig05_sample_error",
-          at_most=1e-12),
+          at_most=1e-12, kind="consistency"),
     Claim("the sample-and-hold error falls as dt^2", "a first-order hold of the pose "
           "(eqs. 24-25; the order is ours)", key="fig05_error_order", at_least=1.8,
           at_most=2.2),

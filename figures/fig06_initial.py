@@ -28,6 +28,15 @@ frame (x red, y green, z blue) is at the wrist centre (identity tool). The base 
 1 share the vertical axis through the mount.
 """
 
+FIGURES = {
+    "fig06_initial.png": (
+        "The initial configuration of the mobile manipulator (Puma 560 on the XR4000 base, drawn "
+        "as an assumed cylinder), from which Figures 7 and 8 start. Look for: the arm away from "
+        "its singularities (elbow bent, wrist bent): condition number 1.48 of the normalised "
+        "Jacobian."),
+}
+
+
 NUMBERS = {"condition": ("condition number of the normalised Jacobian at q0", ""),
            "manipulability": ("manipulability of the normalised Jacobian at q0", "")}
 CLAIMS = [

@@ -23,6 +23,19 @@ structures (this one solid, Figure 8's dashed); (c) base y and yaw along time fo
 is saved next to the figure (fig07_nominal_dg.gif).
 """
 
+FIGURES = {
+    "fig07_nominal_dg.png": (
+        "The whole robot along the double-geodesic cubic (the IK of eq. 26, condition number as "
+        "secondary objective). Look for: (a) the end-effector reference is a straight line while "
+        "base and arm share the motion; (b) top view: this base path (solid) against Figure 8's "
+        "(dashed); (c) base y and yaw for both metrics; (d) the condition number with the "
+        "objective (solid) stays below its value without it (dotted), which peaks mid-motion."),
+    "fig07_nominal_dg.gif": (
+        "The same motion as an animation (robot, end-effector path and base path), one frame per "
+        "0.25 s."),
+}
+
+
 NUMBERS = NOMINAL_NUMBERS
 CLAIMS = [
     Claim("the base paths of the two metrics differ", "the base trajectory differs from that "

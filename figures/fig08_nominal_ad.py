@@ -17,6 +17,18 @@ the two base paths; (c) base y and yaw for both; (d) the condition number with a
 secondary objective.
 """
 
+FIGURES = {
+    "fig08_nominal_ad.png": (
+        "The same boundary data as Figure 7 with the Ad-invariant (screw) metric. Look for: (a) "
+        "the end-effector path is now curved (the screw geodesics couple the rotation into the "
+        "translation); (b) the two structures' base paths (this one solid, Figure 7's dashed) and "
+        "their largest distance; (d) the condition number, lower with the objective."),
+    "fig08_nominal_ad.gif": (
+        "The same motion as an animation (robot, end-effector path and base path), one frame per "
+        "0.25 s."),
+}
+
+
 NUMBERS = NOMINAL_NUMBERS
 CLAIMS = nominal_claims("fig08_nominal_ad", "Figure 8")
 

@@ -41,6 +41,17 @@ scale): exponential convergence. (d) |X_e| and |X - X_r|, and the distance of ea
 from the true gamma_e.
 """
 
+FIGURES = {
+    "fig09_workspace_feedback.png": (
+        "The workspace controller (Prop. 3) from an initial error of 35 deg and 11.5 cm. Look "
+        "for: (a) the true end-effector curve (solid) joining the reference (dotted); (b) the "
+        "right group error gamma_e converging to the identity, its rebuild with the transport of "
+        "eq. (16) on top of it, the rebuild without the transport (dashed) going astray; (c) "
+        "exponential decay of the error's angle, translation and phi of eq. (17); (d) the rebuild "
+        "errors: about 1e-7 with the transport, 1e-1 without."),
+}
+
+
 STEM = "fig09_workspace_feedback"
 _REBUILD = "norm of log(gamma_e^-1 rebuilt), (rad, m)"
 NUMBERS = {

@@ -44,6 +44,18 @@ of holding the torque over 1 ms): the weights move the correction from the base 
 without touching the end effector, while the gains set the end effector's reaction.
 """
 
+FIGURES = {
+    "fig10_ff_pd.png": (
+        "Feedforward and PD controls from an initial error, three columns: (a) high gains, Moore- "
+        "Penrose pull-back; (b) the same gains, base weighted x100; (c) tuned gains, heavy base. "
+        "Look for: row 2, the PD wrench dominating at first, then the feedforward alone; row 3, "
+        "the abrupt base reaction of (a) (peak acceleration in the title) against its zero-error "
+        "run (dashed), much smaller in (b) and (c); row 4, the base's distance from its zero- "
+        "error path shrinking from (a) to (c) while the end-effector error of (a) and (b) is the "
+        "same."),
+}
+
+
 STEM = "fig10_ff_pd"
 _PER_CASE = {
     "time_to_1pct_translation_error_s": ("time until the position error is 1 % of its initial "
@@ -144,6 +156,11 @@ def _numbers(case, res, nominal) -> dict:
     }
 
 
+#: the y axes of rows 2-4 (the units of each curve are in the legend)
+YLABELS = {"f": "wrench part norm [rad/s^2, m/s^2]", "v": "base speed [m/s], yaw rate [rad/s]",
+           "d": "distance [mm]"}
+
+
 def make(out: Path, quick: bool = False) -> list[Path]:
     robot = cases.robot()
     runs = _runs(quick)
@@ -176,7 +193,7 @@ def make(out: Path, quick: bool = False) -> list[Path]:
         ax.view_init(18, -70)
         ax.set_title(case.label, fontsize=10)
         if j == 0:
-            ax.legend(loc="upper left", fontsize=7)
+            ax.legend(loc="upper left", fontsize=9)
 
         fx = fig.add_subplot(gs[1, j])
         for w, color, name in ((res.f_ff, FF, "f_FF"), (res.f_pd, PD, "f_PD")):
@@ -224,8 +241,9 @@ def make(out: Path, quick: bool = False) -> list[Path]:
             a.set_ylim(lo, hi)
             a.set_xlim(0.0, runs[cases.FIG10_CASES[0].key][0].times[-1])
             a.grid(alpha=0.3, which="major")
-        row[0].legend(fontsize=7, loc="lower left" if key == "f" else "best",
+        row[0].legend(fontsize=9, loc="lower left" if key == "f" else "best",
                       ncol=2 if key == "f" else 1)
+        row[0].set_ylabel(YLABELS[key], fontsize=10)
 
     a, b = runs["high"][0], runs["high_heavy_base"][0]
     numbers["ee_error_difference_high_vs_heavy_base_mm"] = float(

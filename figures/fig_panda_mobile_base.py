@@ -38,6 +38,15 @@ gamma_r^-1 gamma (eq. 15), log scale: below 1% of its initial value within 2 s, 
 tenth of a millimetre while the robot moves (the base travels about a metre).
 """
 
+FIGURES = {
+    "fig_panda_mobile_base.png": (
+        "The Franka Panda on a holonomic base under the workspace controller (Prop. 3) from an "
+        "initial error of 22 deg and 17 cm. Look for: (a) the base carrying the arm about a metre "
+        "while the end effector follows the reference; (b) the end-effector paths seen from the "
+        "side; (c) the error falling below 1 % of its initial value within 2 s (log scale)."),
+}
+
+
 STEM = "fig_panda_mobile_base"
 NUMBERS = {
     "initial_error_deg": ("initial rotation error", "deg"),

@@ -48,6 +48,20 @@ dynamic workspace controller more than the joint controller on two of the three 
 joint PD acts on the base coordinates directly with a stiffness scaled by the 173 kg base).
 """
 
+FIGURES = {
+    "study_control.png": (
+        "Pose errors of the three controllers (columns of each table: workspace with the "
+        "pseudoinverse pull-back, workspace with the dynamic pull-back, joint-space PD of eq. 22) "
+        "on the references and disturbances of the rows; log colour scale, values in the cells. "
+        "Look for: under odometry drift the joint controller's errors grow to centimetres while "
+        "the workspace controllers stay within a millimetre (dynamic) or a few (pseudoinverse)."),
+    "study_control_torques.png": (
+        "Peak commanded base force, base yaw torque and arm torque of the same runs. Look for: "
+        "which controller and disturbance ask for the most effort, and that the workspace "
+        "controllers' smaller errors under drift do not come from larger torques."),
+}
+
+
 STEM = "study_control"
 NUMBERS = {"runs": ("runs", ""), "median_sim_wall_s": ("median wall time of a simulation", "s"),
            "median_run_wall_s": ("median wall time of a run (simulation and set-up)", "s"),

@@ -50,6 +50,23 @@ the singularity (clipped by the saturation) and leaves a 0.4 deg error, the damp
 tracks to 0.003 deg.
 """
 
+FIGURES = {
+    "study_limits.png": (
+        "Drift case with stiff gains: rows are wrist joint 5 against its +100 deg limit, the "
+        "largest torque over its effort limit (inset: the first 80 ms), and the end-effector "
+        "translation and rotation errors; grey: ideal controller and plant, orange: plant with "
+        "stops and saturation, blue: with limit handling; solid ours, dashed MuJoCo. Look for: "
+        "joint 5 passing the limit only without stops, resting on the stop in orange and staying "
+        "inside in blue; the blue command clipped at 1; every dashed MuJoCo curve on its solid "
+        "twin."),
+    "study_limits_singular.png": (
+        "A rest-to-rest rotation through the wrist singularity (q5 = 0, arm L-shaped), damped "
+        "(blue) against undamped (red) pseudoinverse. Look for: the undamped command (dotted) "
+        "asking for about 8 times the effort limits at the singularity, the damped one staying "
+        "far below 1, and the rotation error each leaves."),
+}
+
+
 STEM = "study_limits"
 NUMBERS = {
     "ideal, symse3: joint 5 max [deg]": ("joint 5 at its highest, ideal controller and plant",
@@ -57,8 +74,10 @@ NUMBERS = {
     "handled, symse3: joint 5 max [deg]": ("joint 5 at its highest, limit handling on", "deg"),
     "handled, symse3: peak torque / effort limit (commanded)": (
         "peak commanded torque over effort limit, limit handling on", ""),
-    "damped, symse3: peak torque / effort limit (commanded)": (
-        "peak commanded torque over effort limit through the singularity, damped", ""),
+    "damped, symse3: peak torque / effort limit (unclipped)": (
+        "peak unclipped command over effort limit through the singularity, damped", ""),
+    "undamped, symse3: peak torque / effort limit (unclipped)": (
+        "peak unclipped command over effort limit through the singularity, undamped", ""),
 }
 
 
@@ -69,17 +88,22 @@ def _key(name: str) -> str:
 CLAIMS = [
     Claim("the ideal controller drives wrist joint 5 past its +100 deg limit under drift",
           "the paper leaves limits to 'standard ways' (Section 1, eq. 22)",
-          key=_key("ideal, symse3: joint 5 max [deg]"), at_least=100.0),
+          key=_key("ideal, symse3: joint 5 max [deg]"), at_least=100.0, quick=False),
     Claim("with limit handling joint 5 stays within its limit (0.05 deg)",
           "the joint-limit term of eq. (21) in the null space (ours)",
           key=_key("handled, symse3: joint 5 max [deg]"), at_most=100.05),
     Claim("with saturation the commanded torque never exceeds the effort limits",
           "ours (the paper has no effort limits)",
-          key=_key("handled, symse3: peak torque / effort limit (commanded)"), at_most=1.0),
-    Claim("through the wrist singularity the damped pseudoinverse stays within the limits",
+          key=_key("handled, symse3: peak torque / effort limit (commanded)"), at_most=1.0,
+          kind="consistency"),
+    Claim("through the wrist singularity the damped pseudoinverse asks for no more than the "
+          "effort limits (before any clipping)",
           "'excessive magnitude of the joint torques ... in proximity of a singularity' "
-          "(Section 1)", key=_key("damped, symse3: peak torque / effort limit (commanded)"),
+          "(Section 1)", key=_key("damped, symse3: peak torque / effort limit (unclipped)"),
           at_most=1.0),
+    Claim("... where the undamped pseudoinverse asks for more than twice the limits",
+          "(as above)", key=_key("undamped, symse3: peak torque / effort limit (unclipped)"),
+          at_least=2.0),
     Claim("without stops MuJoCo and our plant give the same closed loop",
           "an independent simulator of the same model (ours)",
           key=_key("ideal: end-effector pose, ours vs MuJoCo, max difference [m, rad]"),
@@ -119,7 +143,7 @@ def _torque_ratio(tau) -> np.ndarray:
 
 def _limit_figure(runs, out: Path) -> list[Path]:
     robot = cases.robot()
-    fig, axes = plt.subplots(4, 1, figsize=(9, 11), sharex=True)
+    fig, axes = plt.subplots(4, 1, figsize=(12, 11), sharex=True)
     for (key, plant), r in runs.items():
         style = dict(color=COLORS[key], ls=PLANTS[plant], lw=1.4 if plant == "symse3" else 1.1)
         label = f"{cases.LIMIT_CASES[key][0]} ({'ours' if plant == 'symse3' else 'MuJoCo'})"
@@ -138,21 +162,22 @@ def _limit_figure(runs, out: Path) -> list[Path]:
     top = max(np.degrees(r.q[:, JOINT5]).max() for r in runs.values())
     axes[0].set_ylim(top - 12, top + 1)
     axes[0].set_ylabel("joint 5 [deg]")
-    axes[0].legend(fontsize=7, loc="lower right")
+    # beside the panel, not on it: the curves fill the panel's width
+    axes[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     axes[1].axhline(1.0, color="k", lw=1)
     axes[1].set_ylabel("max_i |tau_i| / tau_max,i")
     axes[1].set_yscale("log")
-    axes[1].legend(fontsize=7)
-    inset = axes[1].inset_axes([0.35, 0.45, 0.3, 0.5])
+    axes[1].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    inset = axes[1].inset_axes([0.35, 0.3, 0.3, 0.5])
     for (key, plant), r in runs.items():
         k = min(80, len(r.tau))
         inset.plot(r.times[:k], _torque_ratio(r.tau[:k]), color=COLORS[key], ls=PLANTS[plant])
-        if key == "stops":
+        if key == "stops":  # on top: it runs along the limit line, under the clipped command
             inset.plot(r.times[:k], _torque_ratio(r.tau_applied[:k]), color=COLORS[key],
-                       ls=":", lw=0.8)
+                       ls=(0, (1, 1.5)), lw=2.2, zorder=5)
     inset.axhline(1.0, color="k", lw=0.8)
-    inset.set_title("first 80 ms (orange dotted: applied by the\nsaturating actuators)",
-                    fontsize=7)
+    inset.set_title("first 80 ms; orange dotted: the torque the saturating\n"
+                    "actuators apply (it stays at the limit, 1)", fontsize=7, pad=3)
     inset.tick_params(labelsize=7)
     axes[2].set_ylabel("end-effector translation error [mm]")
     return _finish(fig, axes, "Drift case, stiff gains: joint limits and effort limits, ours "
@@ -215,6 +240,7 @@ def _key_numbers(runs, rows) -> dict:
         label = f"{key}, {plant}"
         out[f"{label}: joint 5 max [deg]"] = r["joint5_max_deg"]
         out[f"{label}: peak torque / effort limit (commanded)"] = r["peak_torque_ratio"]
+        out[f"{label}: peak torque / effort limit (unclipped)"] = r["peak_unclipped_torque_ratio"]
         out[f"{label}: max rotation error after 1 s [deg]"] = r["max_rotation_after_1s_deg"]
     for key in cases.LIMIT_CASES:
         if (key, "mujoco") in runs:

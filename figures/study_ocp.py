@@ -33,6 +33,19 @@ double-geodesic cubic: the rotation parts of both cubics are the same SO(3) curv
 deviate from the optimum's rotation alike; only the translations differ.
 """
 
+FIGURES = {
+    "study_ocp_excess.png": (
+        "Excess cost J_dc / J_opt - 1 of the two De Casteljau cubics over the optimal "
+        "acceleration-cost spline (M_dg) on random boundary data. Look for: left, the double- "
+        "geodesic curve lies left of the screw curve (median excess orders of magnitude lower); "
+        "right, how the excess grows with the rotation angle and the boundary speed (markers)."),
+    "study_ocp_overlay.png": (
+        "The case where the double-geodesic cubic is furthest from the optimum: the three curves "
+        "overlaid, and each cubic's deviation from the optimum. Look for: the rotation parts of "
+        "both cubics deviate alike (the same SO(3) curve); only the translations differ."),
+}
+
+
 SEED = 2003
 N_CASES, N_QUICK = 200, 6
 FLOOR = 1e-10  # excess values below this are optimal to solver accuracy
@@ -80,13 +93,14 @@ def _excess_figure(rows, out: Path) -> list[Path]:
     ax1.set_xlabel("excess cost  J_dc / J_opt - 1")
     ax1.set_ylabel("fraction of cases")
     ax1.set_title(f"De Casteljau vs optimum, M_dg, {len(rows)} cases")
-    ax1.legend(loc="lower right", fontsize=8)
+    ax1.legend(loc="upper left", fontsize=8)  # the curves start low on the left
     ax1.grid(alpha=0.3)
     ax2.set_yscale("log")
     ax2.set_xlabel("rotation angle of g0^-1 gf [rad]")
-    ax2.set_ylabel("excess cost")
+    ax2.set_ylabel("excess cost  J_dc / J_opt - 1")
     ax2.set_title("excess vs rotation (marker: boundary speed)")
-    ax2.legend(fontsize=7, ncol=2, loc="lower right")
+    # below the panel: the points spread over its whole area
+    ax2.legend(fontsize=8, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.15))
     ax2.grid(alpha=0.3)
     return save(fig, out, "study_ocp_excess")
 

@@ -38,6 +38,16 @@ motion (the double-geodesic cubic is the optimum up to 1e-7 for these data, as i
 Casteljau vs optimum study); with the rigid-body metric the optimal plans lower the executed J.
 """
 
+FIGURES = {
+    "study_receding.png": (
+        "Receding-horizon control toward a goal moving on a circle, re-planned every 20 ms. Look "
+        "for: left, the end effector's path (optimal planner solid, De Casteljau dashed) closing "
+        "on the goal's circle; middle, the distance to the goal falling to millimetres; right, "
+        "the distribution of re-solve times inside the loop against the 20 ms period (red line): "
+        "the curve should reach 1 before the line."),
+}
+
+
 RATE, DURATION, QUICK_DURATION = 50.0, 6.0, 1.0
 RIGID = metric.rigid_body(2.0, np.diag([0.1, 0.2, 0.3]), [0.1, 0.05, -0.02])
 METRICS = {"M_dg": None, "rigid": RIGID}
@@ -51,12 +61,17 @@ NUMBERS = {
                               ("executed J", "J of the executed end-effector motion", ""),
                               ("re-solve median [ms]", "re-solve inside the loop, median",
                                "ms"),
-                              ("re-solve worst [ms]", "re-solve inside the loop, worst", "ms"))},
+                              ("re-solve worst [ms]", "re-solve inside the loop, worst", "ms"),
+                              ("re-solves over the period", "share of re-solves longer than the "
+                               "period", ""))},
 }
 CLAIMS = [
-    Claim("the optimal planner re-solves at 50 Hz inside the loop (median)",
-          "ours (the issue's target: a re-solve in a few milliseconds)",
-          key=f"{STEM}: M_dg, ocp: re-solve median [ms]", at_most=20.0),
+    *[Claim(f"the optimal planner re-solves within the 20 ms period (50 Hz), {m}",
+            "ours: no more than 1 % of the re-solves miss the period (a miss keeps the previous "
+            "plan for one more period)", key=f"{STEM}: {m}, ocp: re-solves over the period",
+            at_most=0.01, kind="speed",
+            also=(f"{STEM}: {m}, ocp: re-solve median [ms]",
+                  f"{STEM}: {m}, ocp: re-solve worst [ms]")) for m in METRICS],
     Claim("re-planned by the optimal planner, the end effector reaches the moving goal",
           "ours (within 2 mm of a goal moving at 0.2 m/s)",
           key=f"{STEM}: M_dg, ocp: final distance [m]", at_most=2e-3,
@@ -87,6 +102,7 @@ def _numbers(results) -> dict:
         warm = r["plan_seconds"][1:] if len(r["plan_seconds"]) > 1 else r["plan_seconds"]
         out[f"{key}: re-solve median [ms]"] = float(1e3 * np.median(warm))
         out[f"{key}: re-solve worst [ms]"] = float(1e3 * warm.max())
+        out[f"{key}: re-solves over the period"] = float(np.mean(warm > 1.0 / RATE))
         out[f"{key}: first solve [ms]"] = float(1e3 * r["plan_seconds"][0])
         if p == "ocp":
             out[f"{key}: IPOPT fallbacks"] = r["fallbacks"]

@@ -34,6 +34,16 @@ Casteljau pipelines pay nothing in J where the limits do not bind, but nothing k
 within their ranges.
 """
 
+FIGURES = {
+    "study_robot_ocp.png": (
+        "De Casteljau + IK against the robot-level optimal control on random tasks. Look for: "
+        "left, the largest excess over the position, velocity and torque limits per task (points "
+        "at the bottom are within the limits: every OCP point, not every De Casteljau one); "
+        "middle, the cost of the De Casteljau pipelines relative to the OCP (negative only where "
+        "they leave the limits); right, the time to compute per task."),
+}
+
+
 SEED = 2003
 N_TASKS, N_QUICK, N_GRID = 50, 4, 40
 COLORS = {"double_geodesic": "tab:purple", "screw": "tab:orange", "ocp": "black"}

@@ -31,6 +31,15 @@ angles uniform in [0, pi)); docs/benchmarks.md gives full runs and the native an
 (Pinocchio's C++ called from C++). The machine's load moves these ratios by up to 2x.
 """
 
+FIGURES = {
+    "study_speed.png": (
+        "Generated C against the same Pinocchio call from Python, time per evaluation as a ratio "
+        "(bars, labelled), with the targets (red marks); the title gives the closed loop's speed "
+        "against real time. Look for: every bar past its target; the ratios depend on the "
+        "machine's load (see the report's header)."),
+}
+
+
 NUMBERS = {"speedup_SE3_exp": ("pin.exp6 from Python / generated C", "x"),
            "speedup_SE3_log": ("pin.log6 from Python / generated C", "x"),
            "speedup_forward_dynamics": ("pin.aba from Python / generated C", "x"),
@@ -39,13 +48,13 @@ NUMBERS = {"speedup_SE3_exp": ("pin.exp6 from Python / generated C", "x"),
 _TARGET = "no timings in the paper; the target of docs/benchmarks.md"
 CLAIMS = [
     Claim("generated SE(3) exp: 10x the Pinocchio call from Python", _TARGET,
-          key="speedup_SE3_exp", at_least=10.0, quick=False),
+          key="speedup_SE3_exp", at_least=10.0, quick=False, kind="speed"),
     Claim("generated SE(3) log: 10x the Pinocchio call from Python", _TARGET,
-          key="speedup_SE3_log", at_least=10.0, quick=False),
+          key="speedup_SE3_log", at_least=10.0, quick=False, kind="speed"),
     Claim("generated forward dynamics: 4x pin.aba from Python", _TARGET,
-          key="speedup_forward_dynamics", at_least=4.0, quick=False),
+          key="speedup_forward_dynamics", at_least=4.0, quick=False, kind="speed"),
     Claim("the closed loop runs 100x faster than real time", _TARGET,
-          key="simulation_real_time_factor", at_least=100.0, quick=False),
+          key="simulation_real_time_factor", at_least=100.0, quick=False, kind="speed"),
 ]
 
 
@@ -123,11 +132,20 @@ def make(out: Path, quick: bool = False) -> list[Path]:
     summary = out / "study_speed.json"
     summary.write_text(json.dumps(numbers, indent=1))
 
-    fig, ax = _style.plt.subplots(figsize=(7, 3))
-    names = [r[0] for r in rows]
-    ax.barh(names, [r[3] for r in rows], color="tab:blue")
+    fig, ax = _style.plt.subplots(figsize=(8, 3.2))
+    names = [f"{r[0]}\nvs {r[4]}" for r in rows]
+    ratios = [r[3] for r in rows]
+    bars = ax.barh(names, ratios, color="tab:blue", label="this run")
+    ax.bar_label(bars, labels=[f"{x:.1f}x" for x in ratios], padding=3, fontsize=9)
+    targets = [c.at_least for c in CLAIMS[: len(rows)]]
+    ax.scatter(targets, range(len(rows)), marker="|", s=600, color="tab:red", zorder=3,
+               label="target")
     ax.axvline(1.0, color="k", lw=0.8)
     ax.set_xscale("log")
-    ax.set_xlabel("speed-up of generated C over the Pinocchio call from Python")
-    ax.set_title(f"closed-loop simulation: {result.real_time_factor:.0f}x faster than real time")
+    ax.set_xlim(0.8, 3 * max(ratios + targets))
+    ax.set_xlabel("Pinocchio from Python / generated C, time per evaluation (above 1: C faster)")
+    ax.set_title("Generated C against the same Pinocchio call from Python (median of 7 "
+                 f"alternating rounds)\nclosed-loop simulation, 1 kHz: "
+                 f"{result.real_time_factor:.0f}x faster than real time", fontsize=10)
+    ax.legend(loc="lower right", fontsize=8)
     return [table, summary, *_style.save(fig, out, "study_speed")]

@@ -11,7 +11,9 @@ Examples::
 
 Errors a user can fix (no C compiler, a bad URDF, an unknown frame or step, an output folder that
 cannot be written) end with one line ``symse3: error: ...`` and exit code 2. Set
-``SYMSE3_DEBUG=1`` to see the full traceback instead.
+``SYMSE3_DEBUG=1`` to see the full traceback instead. ``symse3 reproduce`` runs every step even
+when one fails: the report gives the failed step with its one-line error, and the exit code is 1
+when a step failed or a claim of the paper (or a consistency check) did not hold.
 """
 
 from __future__ import annotations
@@ -74,33 +76,47 @@ def _reproduce(args) -> int:
         names = [s for s in names if any(s.startswith(n) for n in args.only)]
     _need_compiler("symse3 reproduce")  # the simulator and IK steps run generated C
     _writable_folder(out)
-    sections, skipped = [], []
+    conditions = report.RunConditions.now()
+    sections = []
     start = time.perf_counter()
     bar = tqdm(names, unit="step", disable=args.quiet)
     for name in bar:
         bar.set_description(name)
-        t0 = time.perf_counter()
-        try:
-            paths = figures.run(name, out, quick=args.quick, quiet=args.quiet)
-        except figures.StepSkipped as why:
-            skipped.append(str(why))
-            continue
-        except Exception as err:
-            if os.environ.get("SYMSE3_DEBUG"):
-                raise
-            raise UserError(f"step {name} failed: {type(err).__name__}: {err} "
-                            "(SYMSE3_DEBUG=1 for the traceback)") from None
-        sections.append(report.section_for(name, paths, time.perf_counter() - t0))
+        sections.append(_step(name, out, args))
     bar.close()
     total = time.perf_counter() - start
-    written = report.write(sections, out, total, quick=args.quick)
-    for why in skipped:  # also with --quiet: the report lacks these steps
-        print(f"symse3: skipped {why}", file=sys.stderr)
+    written = report.write(sections, out, total, quick=args.quick,
+                           conditions=conditions.ended())
+    for s in sections:  # also with --quiet: the report lacks these steps
+        if s.status != "done":
+            print(f"symse3: {s.status} {s.name}: {s.reason}", file=sys.stderr)
     if not args.quiet:
         for s in sections:
-            print(f"  {s.name:<32s} {s.seconds:7.1f} s")
+            print(f"  {s.name:<32s} {s.seconds:7.1f} s  {s.status}")
         print(f"wrote {len(sections)} steps and {written[0]} (+ .html) in {total:.0f} s")
+    if report.failed(sections, args.quick):
+        print(f"symse3: the reproduction failed: see the verdict of {written[1]}",
+              file=sys.stderr)
+        return 1
     return 0
+
+
+def _step(name: str, out: Path, args):
+    """Run one step into its report section; a step that fails or is skipped becomes a section
+    that says so (one line), and the run goes on."""
+    from symse3 import figures, report
+
+    t0 = time.perf_counter()
+    try:
+        paths = figures.run(name, out, quick=args.quick, quiet=args.quiet)
+        return report.section_for(name, paths, time.perf_counter() - t0)
+    except figures.StepSkipped as why:
+        return report.not_run(name, "skipped", str(why))
+    except Exception as err:
+        if os.environ.get("SYMSE3_DEBUG"):
+            raise
+        return report.not_run(name, "failed", _one_line(f"{type(err).__name__}: {err}"),
+                              time.perf_counter() - t0)
 
 
 def _bench(args) -> int:
@@ -187,6 +203,8 @@ Reproduce the paper: run every figure and study step (Figures 2-10, the De Caste
 study, the controller study) and write the report, report.md and report.html, with every
 figure (PNG + PDF), the study tables (CSV) and the key numbers into the output folder.
 A progress bar runs across the steps; the whole run takes several minutes on 2 cores.
+A step that fails does not stop the others: the report names it with its error, and the exit
+code is 1 (also when a claim of the paper does not hold; speed targets do not count).
 Needs a C compiler (cc, gcc or clang; or set CC): the IK and simulator steps run generated C."""
 
 _REPRODUCE_EXAMPLES = """\

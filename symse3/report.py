@@ -5,15 +5,22 @@ PDF figures, a GIF, CSV tables, and a JSON file of the numbers it measured) and 
 to its code,
 
 * ``CAPTION``: what the paper shows and what ours shows;
+* ``FIGURES``: ``{image file name: caption}``, what each figure it writes shows and what to
+  look for;
 * ``NUMBERS``: ``{key: (label, unit)}``, how each measured number is shown (the key without the
   step's prefix, as in the JSON);
 * ``CLAIMS``: a list of :class:`Claim`, the paper's statements (and the study's results) that
-  the step reproduces, each with the measured number that tests it and the criterion.
+  the step reproduces, each with the measured number that tests it and the criterion. A claim's
+  ``kind`` puts it in one of three lists: the paper's claims and study results (the verdict),
+  the speed targets (which depend on the machine and its load, with the run's conditions beside
+  them), and consistency checks (true by construction: a failure there is a bug, not a failed
+  reproduction).
 
-The report (``report.md`` and ``report.html`` from the same data) opens with the verdict table,
-one row per claim, computed from the numbers just measured; then every figure with its caption
-and its files; then every number, grouped per step, with its label and unit. Adding a figure
-means adding a module with these three declarations; nothing here changes.
+The report (``report.md`` and ``report.html`` from the same data, :mod:`symse3._report_pages`)
+opens with the run's conditions and the verdict table, one row per claim, computed from the
+numbers just measured, and the steps that failed or were skipped with their reason; then every
+figure with its caption and its files; then every number, grouped per step, with its label and
+unit. Adding a figure means adding a module with these declarations; nothing here changes.
 
 Examples
 --------
@@ -28,21 +35,18 @@ A step module declares, next to its ``make``:
 
 from __future__ import annotations
 
-import csv
-import html
 import importlib
 import json
 import math
-import platform
-import re
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["Claim", "Section", "section_for", "verdicts", "write"]
+from symse3 import _report_pages
+from symse3._conditions import RunConditions
+from symse3._report_pages import KINDS, MAX_ROWS, value_text
 
-#: rows of a CSV table shown in the report (the rest is in the linked file)
-MAX_ROWS = 30
+__all__ = ["Claim", "Section", "section_for", "not_run", "verdicts", "failed", "write", "KINDS",
+           "MAX_ROWS", "RunConditions"]
 #: units read from a key's suffix when a step does not label the number
 _SUFFIX_UNITS = {"_mm": "mm", "_deg": "deg", "_s": "s", "_Nm": "N m", "_N": "N", "_m": "m",
                  "_rad": "rad", " [mm]": "mm", " [m]": "m", " [rad]": "rad"}
@@ -56,7 +60,10 @@ class Claim:
     steps may be named too). With ``per`` the claim tests the ratio ``key / per``. The claim
     passes when the value lies within ``[at_least, at_most]`` (either bound may be omitted).
     ``quick=False`` marks a criterion that holds for the paper's setting only: a quick run
-    (shorter runs, fewer cases) reports it as not checked.
+    (shorter runs, fewer cases) reports it as not checked. ``kind`` is ``"paper"`` (a claim of
+    the paper or a study result), ``"speed"`` (a speed target: it depends on the machine and its
+    load) or ``"consistency"`` (true by construction). ``also`` names numbers shown beside the
+    value (a median beside a worst case, say).
 
     Parameters
     ----------
@@ -73,11 +80,15 @@ class Claim:
         The full key of the number to divide by.
     quick : bool
         Whether the criterion applies to a quick run.
+    kind : str
+        ``"paper"``, ``"speed"`` or ``"consistency"``.
+    also : tuple of str
+        Full keys of numbers shown beside the value.
 
     Raises
     ------
     ValueError
-        Neither at_most nor at_least given.
+        Neither at_most nor at_least given, or an unknown kind.
 
     Examples
     --------
@@ -97,10 +108,15 @@ class Claim:
     at_least: float | None = None
     per: str | None = None
     quick: bool = True
+    kind: str = "paper"
+    also: tuple[str, ...] = ()
 
     def __post_init__(self):
         if self.at_most is None and self.at_least is None:
             raise ValueError(f"claim {self.claim!r}: give at_most, at_least or both")
+        if self.kind not in KINDS:
+            raise ValueError(f"claim {self.claim!r}: kind must be one of {', '.join(KINDS)}, "
+                             f"not {self.kind!r}")
 
     def check(self, numbers: dict) -> tuple[float | None, bool | None]:
         """``(value, passed)``: the measured value (a ratio with ``per``) and whether it meets
@@ -147,6 +163,12 @@ class Section:
         ``NUMBERS``: label and unit by key without the step prefix.
     claims : list of Claim
         ``CLAIMS``.
+    captions : dict of str to str
+        ``FIGURES``: the caption of each image, by file name.
+    status : str
+        ``"done"``, ``"failed"`` or ``"skipped"``.
+    reason : str
+        Why a step failed or was skipped (one line).
 
     Examples
     --------
@@ -166,6 +188,9 @@ class Section:
     numbers: dict = field(default_factory=dict)
     labels: dict = field(default_factory=dict)
     claims: list[Claim] = field(default_factory=list)
+    captions: dict = field(default_factory=dict)
+    status: str = "done"
+    reason: str = ""
 
     @property
     def short(self) -> str:
@@ -203,7 +228,7 @@ class Section:
 
 def section_for(name: str, paths: list[Path], seconds: float) -> Section:
     """Collect the report section of step ``name`` from the files it wrote and the module's
-    ``CAPTION``, ``NUMBERS`` and ``CLAIMS``.
+    ``CAPTION``, ``FIGURES``, ``NUMBERS`` and ``CLAIMS``.
 
     Parameters
     ----------
@@ -222,6 +247,8 @@ def section_for(name: str, paths: list[Path], seconds: float) -> Section:
     ------
     ModuleNotFoundError
         No such step.
+    ValueError
+        The step wrote an image that ``FIGURES`` gives no caption for.
 
     Examples
     --------
@@ -229,22 +256,70 @@ def section_for(name: str, paths: list[Path], seconds: float) -> Section:
     >>> section.short, len(section.claims), [v.result for v in verdicts([section])]
     ('Figure 2', 3, ['not run', 'not run', 'not run'])
     """
-    module = importlib.import_module(f"symse3.figures.{name}")
-    numbers = {}
+    section = _declared(name, seconds)
     for p in paths:
         if p.suffix == ".json":
-            numbers.update(json.loads(p.read_text()))
+            section.numbers.update(json.loads(p.read_text()))
+    section.images = [p for p in paths if p.suffix in (".png", ".gif")]
+    section.tables = [p for p in paths if p.suffix == ".csv"]
+    section.files = sorted(paths, key=lambda p: (p.suffix, p.name))
+    missing = [p.name for p in section.images if p.name not in section.captions]
+    if missing:
+        raise ValueError(f"step {name} wrote {', '.join(missing)} without a caption in its "
+                         "FIGURES")
+    return section
+
+
+def not_run(name: str, status: str, reason: str, seconds: float = 0.0) -> Section:
+    """The section of a step that failed or was skipped: its declarations, no numbers.
+
+    Its claims show in the verdict as not reproduced (``"FAIL (step failed)"`` or
+    ``"skipped"``), and the step with its one-line ``reason`` in the list of steps that did
+    not run.
+
+    Parameters
+    ----------
+    name : str
+        A step of :func:`symse3.figures.steps`.
+    status : str
+        ``"failed"`` or ``"skipped"``.
+    reason : str
+        One line: the error, or what the step needs and the command that installs it.
+    seconds : float
+        How long it ran before it failed (s).
+
+    Returns
+    -------
+    Section
+
+    Examples
+    --------
+    >>> s = not_run("fig02_aligned", "failed", "ValueError: demo")
+    >>> {v.result for v in verdicts([s])}
+    {'FAIL (step failed)'}
+    """
+    if status not in ("failed", "skipped"):
+        raise ValueError(f"not_run: status must be 'failed' or 'skipped', not {status!r}")
+    try:
+        section = _declared(name, seconds)
+    except ImportError as err:  # a step that cannot even be imported still gets its row
+        section = Section(name, name, "", seconds)
+        reason = reason or f"{type(err).__name__}: {err}"
+    section.status, section.reason = status, reason
+    return section
+
+
+def _declared(name: str, seconds: float) -> Section:
+    """A step's section from its module's declarations, before it has written anything."""
+    module = importlib.import_module(f"symse3.figures.{name}")
     return Section(
         name=name,
         title=(module.__doc__ or name).strip().splitlines()[0],
         caption=" ".join(getattr(module, "CAPTION", "").split()),
         seconds=seconds,
-        images=[p for p in paths if p.suffix in (".png", ".gif")],
-        tables=[p for p in paths if p.suffix == ".csv"],
-        files=sorted(paths, key=lambda p: (p.suffix, p.name)),
-        numbers=numbers,
         labels=dict(getattr(module, "NUMBERS", {})),
         claims=list(getattr(module, "CLAIMS", [])),
+        captions={k: " ".join(v.split()) for k, v in getattr(module, "FIGURES", {}).items()},
     )
 
 
@@ -262,24 +337,15 @@ class Verdict:
     criterion : str
         The criterion in words.
     result : str
-        ``"pass"``, ``"FAIL"``, ``"not run"`` or ``"not checked (quick run)"``.
+        ``"pass"``, ``"FAIL"``, ``"not run"`` (a number it needs was not measured),
+        ``"not checked (quick run)"``, ``"FAIL (step failed)"`` or ``"skipped"``.
     """
 
     step: Section
     claim: Claim
     ours: str
     criterion: str
-    result: str  # "pass", "FAIL", "not run", "not checked (quick run)"
-
-
-def _value(x, unit: str = "") -> str:
-    if x is None:
-        return "not reached"
-    if isinstance(x, bool) or not isinstance(x, int | float):
-        text = ", ".join(f"{v:g}" for v in x) if isinstance(x, list) else str(x)
-    else:
-        text = f"{x:.3g}" if isinstance(x, float) else str(x)
-    return f"{text} {unit}".strip()
+    result: str
 
 
 def verdicts(sections: list[Section], quick: bool = False) -> list[Verdict]:
@@ -310,22 +376,13 @@ def verdicts(sections: list[Section], quick: bool = False) -> list[Verdict]:
     out = []
     for s in sections:
         for c in s.claims:
-            label, unit = owner[c.key].label(c.key) if c.key in owner else (c.key, "")
             value, ok = c.check(numbers)
-            bounds = [f"≥ {c.at_least:.6g}" if c.at_least is not None else "",
-                      f"≤ {c.at_most:.6g}" if c.at_most is not None else ""]
-            bound = " and ".join(b for b in bounds if b)
-            if c.per is None:
-                ours, criterion = _value(value, unit), f"{label} {bound} {unit}".strip()
-            else:
-                per_label, per_unit = (owner[c.per].label(c.per) if c.per in owner
-                                       else (c.per, ""))
-                if per_label == label:  # the same quantity of two steps
-                    label, per_label = (f"{label} ({owner[k].short})" for k in (c.key, c.per))
-                ours = (f"{_value(value)} = {_value(numbers.get(c.key), unit)} / "
-                        f"{_value(numbers.get(c.per), per_unit)}" if value is not None else "")
-                criterion = f"ratio {bound}: {label} / {per_label}"
-            if ok is None:
+            ours, criterion = _described(c, value, numbers, owner)
+            if s.status == "failed":
+                result = "FAIL (step failed)"
+            elif s.status == "skipped":
+                result = "skipped"
+            elif ok is None:
                 result = "not run"
             elif quick and not c.quick:
                 result = "not checked (quick run)"
@@ -335,159 +392,34 @@ def verdicts(sections: list[Section], quick: bool = False) -> list[Verdict]:
     return out
 
 
-def _read_table(path: Path) -> tuple[list[str], list[list[str]], int]:
-    with path.open(newline="") as fh:
-        rows = list(csv.reader(fh))
-    header, body = rows[0], rows[1:]
-    return header, [[_fmt(c) for c in r] for r in body[:MAX_ROWS]], len(body)
+def _described(c: Claim, value, numbers: dict, owner: dict) -> tuple[str, str]:
+    """The verdict's "ours" (the value, with the numbers of ``also``) and criterion columns."""
+    def label(key):
+        return owner[key].label(key) if key in owner else (key, "")
+
+    name, unit = label(c.key)
+    bounds = [f"≥ {c.at_least:.6g}" if c.at_least is not None else "",
+              f"≤ {c.at_most:.6g}" if c.at_most is not None else ""]
+    bound = " and ".join(b for b in bounds if b)
+    if c.per is None:
+        ours, criterion = value_text(value, unit), f"{name} {bound} {unit}".strip()
+    else:
+        per_name, per_unit = label(c.per)
+        if per_name == name:  # the same quantity of two steps
+            name, per_name = (f"{name} ({owner[k].short})" if k in owner else name
+                              for k in (c.key, c.per))
+        ours = (f"{value_text(value)} = {value_text(numbers.get(c.key), unit)} / "
+                f"{value_text(numbers.get(c.per), per_unit)}" if value is not None else "")
+        criterion = f"ratio {bound}: {name} / {per_name}"
+    beside = [f"{label(k)[0]}: {value_text(numbers[k], label(k)[1])}" for k in c.also
+              if k in numbers]
+    if beside and value is not None:
+        ours += " (" + "; ".join(beside) + ")"
+    return ours, criterion
 
 
-def _fmt(cell: str) -> str:
-    try:
-        x = float(cell)
-    except ValueError:
-        return cell
-    if x.is_integer() and abs(x) < 1e9:
-        return str(int(x))
-    return f"{x:.4g}"
-
-
-def _summary(found: list[Verdict]) -> str:
-    counts = {r: sum(v.result == r for v in found) for r in ("pass", "FAIL")}
-    others = len(found) - counts["pass"] - counts["FAIL"]
-    return (f"{counts['pass']} of {len(found)} claims pass, {counts['FAIL']} fail"
-            + (f", {others} not checked" if others else ""))
-
-
-def _header(total: float, quick: bool) -> tuple[str, str]:
-    made = (f"Made by `symse3 reproduce{' --quick' if quick else ''}` on "
-            f"{time.strftime('%Y-%m-%d %H:%M')} ({platform.machine()}, "
-            f"{platform.python_implementation()} {platform.python_version()}), in {total:.0f} s.")
-    note = ("Quick run: shorter simulations and fewer study cases than the paper's setting; "
-            "criteria that need the full setting are not checked." if quick else "")
-    return made, note
-
-
-CITATION = ("C. Altafini, *Geometric Motion Control for a Kinematically Redundant Robotic Chain: "
-            "Application to a Holonomic Mobile Manipulator*, J. Robotic Systems 20(5), 2003.")
-
-
-def _markdown(sections: list[Section], out: Path, total: float, quick: bool) -> str:
-    found = verdicts(sections, quick)
-    made, note = _header(total, quick)
-    cell = lambda text: str(text).replace("|", "\\|")  # noqa: E731
-    lines = ["# Reproduction report", "", CITATION, "", made, ""] + ([note, ""] if note else [])
-    lines += ["Contents: [verdict](#verdict) · " + " · ".join(
-        f"[{s.short}](#{s.name})" for s in sections) + " · [detailed numbers](#numbers)", ""]
-    lines += ['<a id="verdict"></a>', "", f"## Verdict: {_summary(found)}", "",
-              "| | claim | paper | ours | criterion | verdict |", "|---|---|---|---|---|---|"]
-    lines += [f"| {v.step.short} | {cell(v.claim.claim)} | {cell(v.claim.paper)} | "
-              f"{cell(v.ours)} | {cell(v.criterion)} | **{v.result}** |" for v in found]
-    lines.append("")
-    for s in sections:
-        lines += [f'<a id="{s.name}"></a>', "", f"## {s.title}", "", s.caption, "",
-                  f"*Step `{s.name}`, {s.seconds:.1f} s. Files: "
-                  + ", ".join(f"[{p.name}]({_rel(p, out)})" for p in s.files) + ".*", ""]
-        lines += [f"![{img.stem}]({_rel(img, out)})\n" for img in s.images]
-        for table in s.tables:
-            header, body, n = _read_table(table)
-            shown = f"first {len(body)} of {n} rows shown" if n > len(body) else f"{n} rows"
-            lines += [f"Table [{table.name}]({_rel(table, out)}) ({shown}):", "",
-                      "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-            lines += ["| " + " | ".join(r) + " |" for r in body]
-            lines.append("")
-    lines += ['<a id="numbers"></a>', "", "## Detailed numbers", ""]
-    for s in (s for s in sections if s.numbers):
-        lines += [f"### {s.title}", "", "| quantity | value |", "|---|---|"]
-        lines += [f"| {cell(s.label(k)[0])} | {cell(_value(v, s.label(k)[1]))} |"
-                  for k, v in s.numbers.items()]
-        lines.append("")
-    return "\n".join(lines) + "\n"
-
-
-_STYLE = """
-body{font-family:system-ui,sans-serif;max-width:1100px;margin:auto;padding:1em;line-height:1.4}
-img{max-width:100%;height:auto}
-.scroll{overflow-x:auto;max-width:100%;margin:0.5em 0 1em}
-table{border-collapse:collapse;font-size:85%}
-td,th{border:1px solid #ccc;padding:3px 6px;vertical-align:top;text-align:left}
-td.num,td.step{text-align:right;white-space:nowrap}td.step{text-align:left}
-.pass{color:#186a18;font-weight:bold}.FAIL{color:#b00;font-weight:bold}.other{color:#666}
-nav ol{margin:0.2em 0}
-figure{margin:1em 0}
-"""
-
-
-def _html(sections: list[Section], out: Path, total: float, quick: bool) -> str:
-    e = html.escape
-    found = verdicts(sections, quick)
-    made, note = _header(total, quick)
-
-    def md(text: str) -> str:  # the little Markdown our strings use: `code` and *emphasis*
-        text = re.sub(r"`([^`]+)`", r"<code>\1</code>", e(text))
-        return re.sub(r"\*([^*]+)\*", r"<i>\1</i>", text)
-
-    def table(header, rows, num=(), first="") -> str:
-        head = "".join(f"<th>{e(h)}</th>" for h in header)
-        body = "".join("<tr>" + "".join(
-            f"<td class='num'>{c}</td>" if i in num else
-            f"<td class='{first}'>{c}</td>" if i == 0 and first else f"<td>{c}</td>"
-            for i, c in enumerate(r)) + "</tr>" for r in rows)
-        return f"<div class='scroll'><table><tr>{head}</tr>{body}</table></div>"
-
-    parts = ["<!doctype html><html lang='en'><head><meta charset='utf-8'>",
-             "<meta name='viewport' content='width=device-width, initial-scale=1'>",
-             f"<title>symse3 reproduction report</title><style>{_STYLE}</style></head><body>",
-             "<h1>Reproduction report</h1>", f"<p>{md(CITATION)}</p>", f"<p>{md(made)}</p>"]
-    if note:
-        parts.append(f"<p><b>{e(note)}</b></p>")
-    parts.append("<nav><b>Contents</b><ol><li><a href='#verdict'>Verdict</a></li>"
-                 "<li><a href='#figures'>Figures and studies</a><ol>"
-                 + "".join(f"<li><a href='#{s.name}'>{e(s.title)}</a></li>" for s in sections)
-                 + "</ol></li><li><a href='#numbers'>Detailed numbers</a></li></ol></nav>")
-    parts.append(f"<h2 id='verdict'>Verdict: {e(_summary(found))}</h2>")
-    parts.append("<p>One row per reproduced claim of the paper and per study result, computed "
-                 "from the numbers measured in this run (detailed below).</p>")
-    rows = [[e(v.step.short), e(v.claim.claim), e(v.claim.paper), e(v.ours), e(v.criterion),
-             f"<span class='{v.result if v.result in ('pass', 'FAIL') else 'other'}'>"
-             f"{e(v.result)}</span>"] for v in found]
-    parts.append(table(["", "claim", "paper", "ours", "criterion", "verdict"], rows,
-                       first="step"))
-    parts.append("<h2 id='figures'>Figures and studies</h2>")
-    for s in sections:
-        links = ", ".join(f"<a href='{e(_rel(p, out))}'>{e(p.name)}</a>" for p in s.files)
-        parts.append(f"<h3 id='{s.name}'>{e(s.title)}</h3><p>{e(s.caption)}</p>"
-                     f"<p><i>Step <code>{e(s.name)}</code>, {s.seconds:.1f} s.</i> "
-                     f"Files: {links}.</p>")
-        for img in s.images:
-            kind = "animation" if img.suffix == ".gif" else "figure"
-            parts.append(f"<figure><img src='{e(_rel(img, out))}' alt='{e(img.stem)}'>"
-                         f"<figcaption>{e(s.short)}: {kind} <code>{e(img.name)}</code>"
-                         "</figcaption></figure>")
-        for path in s.tables:
-            header, body, n = _read_table(path)
-            link = f"<a href='{e(_rel(path, out))}'>{e(path.name)}</a>"
-            shown = (f"the first {len(body)} of its {n} rows (all of them in {link})"
-                     if n > len(body) else f"{n} rows")
-            parts.append(f"<p>Table {link}, {shown}:</p>")
-            numeric = {i for i in range(len(header)) if body and all(
-                re.fullmatch(r"-?[\d.e+-]+|nan|inf", r[i]) for r in body if i < len(r))}
-            parts.append(table(header, [[e(c) for c in r] for r in body], numeric))
-    parts.append("<h2 id='numbers'>Detailed numbers</h2>")
-    for s in (s for s in sections if s.numbers):
-        parts.append(f"<h3 id='numbers-{s.name}'>{e(s.title)}</h3>")
-        rows = [[e(s.label(k)[0]), e(_value(v, s.label(k)[1]))] for k, v in s.numbers.items()]
-        parts.append(table(["quantity", "value"], rows, num={1}))
-    parts.append("</body></html>")
-    return "\n".join(parts)
-
-
-def _rel(path: Path, out: Path) -> str:
-    return path.relative_to(out).as_posix()
-
-
-def write(sections: list[Section], out: Path, total_seconds: float,
-          quick: bool = False) -> list[Path]:
+def write(sections: list[Section], out: Path, total_seconds: float, quick: bool = False,
+          conditions: RunConditions | None = None) -> list[Path]:
     """Write ``out/report.md`` and ``out/report.html``; return their paths.
 
     Parameters
@@ -500,13 +432,34 @@ def write(sections: list[Section], out: Path, total_seconds: float,
         Wall time of the run (s).
     quick : bool
         Whether the run was ``--quick``.
+    conditions : RunConditions, optional
+        The run's conditions (:meth:`RunConditions.now` at its start, :meth:`ended` at its
+        end); default: taken now.
 
     Returns
     -------
     list of pathlib.Path
         ``[report.md, report.html]``.
     """
+    run = _report_pages.Run(sections, verdicts(sections, quick), out, total_seconds, quick,
+                            conditions or RunConditions.now())
     md, page = out / "report.md", out / "report.html"
-    md.write_text(_markdown(sections, out, total_seconds, quick))
-    page.write_text(_html(sections, out, total_seconds, quick))
+    md.write_text(_report_pages.markdown(run))
+    page.write_text(_report_pages.html_page(run))
     return [md, page]
+
+
+def failed(sections: list[Section], quick: bool = False) -> bool:
+    """Whether a run did not reproduce: a step failed, or a claim of the paper or a consistency
+    check failed (speed targets, which depend on the machine's load, do not count).
+
+    Examples
+    --------
+    >>> failed([not_run("fig02_aligned", "skipped", "needs X")])
+    False
+    >>> failed([not_run("fig02_aligned", "failed", "ValueError: demo")])
+    True
+    """
+    return (any(s.status == "failed" for s in sections)
+            or any(v.result == "FAIL" and v.claim.kind != "speed"
+                   for v in verdicts(sections, quick)))

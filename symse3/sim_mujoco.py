@@ -11,8 +11,7 @@ RK4 integrates ``d' = r + s dq`` with the same weights as ``q' = dq``).
 
 The loop over the steps is Python by necessity (MuJoCo's step is the plant), one C call of the
 controller and one ``mj_step`` per step: about 40 + 130 us per step on the 2-core machine, 1-2 s
-for the paper's 6 s.
-Needs ``pip install symse3[mujoco]``.
+for the paper's 6 s. MuJoCo is a dependency of symse3 (PyPI's ``mujoco``).
 """
 
 from __future__ import annotations
@@ -32,7 +31,8 @@ def _mujoco():
     try:
         import mujoco
     except ImportError as err:
-        raise ValueError("plant='mujoco' needs MuJoCo: pip install 'symse3[mujoco]'") from err
+        raise ValueError("plant='mujoco' needs MuJoCo, a dependency of symse3 that is not "
+                         "importable here: python3 -m pip install mujoco") from err
     return mujoco
 
 

@@ -1,6 +1,6 @@
 """MuJoCo as an independent plant: symse3.robot.to_mjcf and ``simulate(..., plant="mujoco")``.
 
-MuJoCo (PyPI, the ``[mujoco]`` extra) computes the robot's kinematics and dynamics with its own
+MuJoCo (PyPI, a dependency of symse3) computes the robot's kinematics and dynamics with its own
 algorithms from the exported model: fk, M(q), the bias forces and the forward dynamics equal
 ours to rounding, for the shipped robot and for a chain with massless, rotated intermediate links
 (folded into multi-joint bodies); Corke's published Puma table is refused (link 1, link 3). In
@@ -11,13 +11,12 @@ limits and actuator ranges the limit results of the simulator are reproduced.
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
 from symse3 import control, limits, sim
 from symse3.robot import Robot, build_urdf, mobile_manipulator, parameters, to_mjcf
-
-mujoco = pytest.importorskip("mujoco")
 
 DRIFT = sim.Disturbances(drift_rate=(0.02, 0.02, 0.01), drift_scale=0.03)
 IDEAL = control.Limits.off()

@@ -2,10 +2,11 @@
 
 import csv
 import json
+from importlib import metadata
 
 import pytest
 
-from symse3 import figures, report
+from symse3 import cli, figures, report
 from symse3.figures import study_speed
 
 
@@ -30,6 +31,10 @@ def test_speed_step_measures_ratios_and_the_report_carries_them(tmp_path):
     # a quick run's timings are not judged against the full-run targets
     assert text.count("**not checked (quick run)**") == len(study_speed.CLAIMS)
     assert "![study_speed](study_speed.png)" in text and "in 2 s" in text
+    # the speed targets in their own list, with the ratio's direction; a real caption
+    assert "### Speed targets (this machine, this run)" in text
+    assert "above 1: ours is faster" in text
+    assert study_speed.FIGURES["study_speed.png"][:40] in " ".join(html.split())
     assert "<img src='study_speed.png'" in html and "href='study_speed.pdf'" in html
 
 
@@ -84,3 +89,88 @@ def test_every_step_declares_its_claims_and_labels(name):
     assert section.caption and section.claims and section.labels, name
     for label, unit in section.labels.values():
         assert label and isinstance(unit, str)
+
+
+@pytest.mark.parametrize("name", figures.steps())
+def test_every_step_captions_its_figures(name):
+    """Each figure's caption says what it shows and what to look for, not its file name."""
+    captions = report.section_for(name, [], 0.0).captions
+    assert captions, name
+    for file, caption in captions.items():
+        assert file.startswith(name.split("_")[0]) and file.endswith((".png", ".gif")), file
+        assert len(caption) > 80 and "Look for" in caption or file.endswith(".gif"), file
+
+
+def test_an_image_without_a_caption_is_refused(tmp_path):
+    stray = tmp_path / "fig02_other.png"
+    stray.write_bytes(b"")
+    with pytest.raises(ValueError, match="fig02_other.png without a caption"):
+        report.section_for("fig02_aligned", [stray], 0.0)
+
+
+def test_header_gives_the_run_conditions(tmp_path):
+    conditions = report.RunConditions.now().ended()
+    md, _ = report.write([_section(tmp_path, 3)], tmp_path, 1.0, conditions=conditions)
+    head = md.read_text().split("## Verdict")[0]
+    for fact in (conditions.commit, conditions.cpu, f"{conditions.cores} cores", "load",
+                 "CasADi", "Pinocchio", "MuJoCo", "NumPy", "Python", metadata.version("casadi")):
+        assert fact in head, fact
+
+
+def test_claims_by_kind_and_what_fails_a_run(tmp_path):
+    section = _section(tmp_path, 3)
+    section.claims = [
+        report.Claim("a paper claim", "Section 9", key="study_demo: a", at_most=2.0),
+        report.Claim("a speed target", "ours", key="study_demo: b", at_most=1.0, kind="speed",
+                     also=("study_demo: a",)),
+        report.Claim("by construction", "ours", key="study_demo: a", at_most=2.0,
+                     kind="consistency")]
+    found = report.verdicts([section])
+    assert [v.result for v in found] == ["pass", "FAIL", "pass"]
+    assert found[1].ours == "4 s (part: 1 s)"  # the number of ``also`` beside the value
+    assert not report.failed([section])  # a missed speed target does not fail the run
+    section.claims[2] = report.Claim("by construction", "ours", key="study_demo: a",
+                                     at_most=0.5, kind="consistency")
+    assert report.failed([section])
+    text = report.write([section], tmp_path, 1.0)[0].read_text()
+    assert text.index("### The paper's claims") < text.index("### Speed targets") \
+        < text.index("### Consistency checks")
+    with pytest.raises(ValueError, match="kind"):
+        report.Claim("x", "y", key="k", at_most=1.0, kind="other")
+
+
+def test_a_skipped_step_says_what_enables_it(tmp_path, monkeypatch):
+    def absent(name):
+        raise metadata.PackageNotFoundError(name)
+
+    monkeypatch.setattr(figures.metadata, "distribution", absent)
+    with pytest.raises(figures.StepSkipped) as why:
+        figures.run("fig_panda_mobile_base", tmp_path)
+    assert "example-robot-data" in str(why.value)
+    assert "python3 -m pip install -e '.[robots]'" in str(why.value)
+
+
+def test_a_failing_step_does_not_lose_the_others(tmp_path, monkeypatch):
+    """The run goes on past a failing step; the report names it with its one-line error and
+    the exit code is 1; a skipped step is listed with its reason."""
+    original = figures.run
+
+    def flaky(name, out, quick=False, quiet=False):
+        if name == "fig03_generic":
+            raise RuntimeError("boom\nsecond line")
+        if name == "fig04_generic":
+            raise figures.StepSkipped("needs the optional package demo")
+        return original(name, out, quick=quick, quiet=quiet)
+
+    monkeypatch.setattr(figures, "run", flaky)
+    out = tmp_path / "r"
+    code = cli.main(["reproduce", "--only", "fig02", "fig03", "fig04", "--quick", "--quiet",
+                     "--out", str(out)])
+    assert code == 1
+    text = (out / "report.md").read_text()
+    assert "| fig03_generic | FAILED | RuntimeError: boom second line |" in text
+    assert "| fig04_generic | skipped | needs the optional package demo |" in text
+    assert "1 step failed; 1 step skipped" in text
+    assert "## Figure 2" in text and (out / "fig02_aligned.png").is_file()
+    assert "**FAIL (step failed)**" in text and "**skipped**" in text
+    assert "FAILED" in (out / "report.html").read_text()

@@ -1,0 +1,112 @@
+"""The conditions of a run, for the report's header: what was run, when, on what, how loaded.
+
+A verdict on speed, or on anything a package update may change, is only worth its conditions:
+the commit, the date, the CPU and its cores, the load at the start and the end of the run, and
+the versions of the packages that compute the numbers.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import platform
+import subprocess
+import time
+from importlib import metadata
+from pathlib import Path
+
+__all__ = ["RunConditions", "PACKAGES"]
+
+#: distributions whose versions the header gives (PyPI names; ``pin`` is Pinocchio)
+PACKAGES = {"Python": None, "symse3": "symse3", "CasADi": "casadi", "Pinocchio": "pin",
+            "MuJoCo": "mujoco", "NumPy": "numpy", "matplotlib": "matplotlib"}
+_REPO = Path(__file__).resolve().parent.parent
+
+
+def _commit() -> str:
+    """The commit of a clone (with "+ local changes" when the tree differs from it)."""
+    try:
+        head = subprocess.run(["git", "-C", str(_REPO), "rev-parse", "--short=12", "HEAD"],
+                              capture_output=True, text=True, timeout=10)
+        dirty = subprocess.run(["git", "-C", str(_REPO), "status", "--porcelain",
+                                "--untracked-files=no"], capture_output=True, text=True,
+                               timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return "unknown (no git)"
+    if head.returncode != 0:
+        return "unknown (not a git clone)"
+    return head.stdout.strip() + (" + local changes" if dirty.stdout.strip() else "")
+
+
+def _cpu() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.partition(":")[2].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def _load() -> float | None:
+    try:
+        return os.getloadavg()[0]
+    except (OSError, AttributeError):  # not on every platform
+        return None
+
+
+def _versions() -> dict[str, str]:
+    out = {}
+    for label, dist in PACKAGES.items():
+        if dist is None:
+            out[label] = platform.python_version()
+            continue
+        try:
+            out[label] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[label] = "not installed"
+    return out
+
+
+@dataclasses.dataclass(frozen=True)
+class RunConditions:
+    """What a run was made of: commit, start time (UTC), CPU, cores, 1-minute load average at
+    its start and end, package versions.
+
+    Examples
+    --------
+    >>> c = RunConditions.now().ended()
+    >>> c.cores >= 1 and "CasADi" in c.versions and c.date.endswith("UTC")
+    True
+    """
+
+    commit: str
+    date: str
+    cpu: str
+    cores: int
+    load_start: float | None
+    load_end: float | None
+    versions: dict
+
+    @classmethod
+    def now(cls) -> RunConditions:
+        """The conditions at the start of a run (the end load is the start's until
+        :meth:`ended`)."""
+        load = _load()
+        return cls(commit=_commit(), date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+                   cpu=_cpu(), cores=os.cpu_count() or 1, load_start=load, load_end=load,
+                   versions=_versions())
+
+    def ended(self) -> RunConditions:
+        """The same conditions with the load at the end of the run."""
+        return dataclasses.replace(self, load_end=_load())
+
+    def machine(self) -> str:
+        """CPU, cores and load in one line."""
+        load = ("load unknown" if self.load_start is None else
+                f"load {self.load_start:.1f} at the start, {self.load_end:.1f} at the end")
+        return f"{self.cpu}, {self.cores} cores, {load} (1-minute averages)"
+
+    def packages(self) -> str:
+        """The versions in one line."""
+        return ", ".join(f"{k} {v}" for k, v in self.versions.items())
