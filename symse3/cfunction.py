@@ -27,6 +27,7 @@ import subprocess
 import sys
 import sysconfig
 import threading
+import warnings
 from pathlib import Path
 
 import casadi as ca
@@ -266,17 +267,21 @@ def _fastcall_module():
                                              *include]).encode()
     folder = _cache.cache_dir() / f"fastcall-{hashlib.sha256(key).hexdigest()[:16]}"
     library = folder / ("_fastcall" + importlib.machinery.EXTENSION_SUFFIXES[0])
-    if not library.exists() or _cache.damage(library):
-        folder.mkdir(parents=True, exist_ok=True)
-        staged = _cache.staging(library)
-        cmd = [cc, *flags, *[f"-I{d}" for d in include], str(_FASTCALL), "-o", str(staged)]
-        try:
-            if subprocess.run(cmd, capture_output=True, text=True).returncode != 0:
-                return None
-            _cache.write_atomic(_cache.stamp(library), _cache.digest(staged).encode())
-            staged.replace(library)
-        finally:
-            staged.unlink(missing_ok=True)
+    with _cache.entry(folder):
+        reason = _cache.damage(library) if library.exists() else None
+        if reason is not None:
+            warnings.warn(f"symse3: rebuilding the cached extension {library}: {reason}",
+                          _cache.CacheWarning, stacklevel=3)
+        if reason is not None or not library.exists():
+            staged = _cache.staging(library)
+            cmd = [cc, *flags, *[f"-I{d}" for d in include], str(_FASTCALL), "-o", str(staged)]
+            try:
+                if subprocess.run(cmd, capture_output=True, text=True).returncode != 0:
+                    return None
+                _cache.write_atomic(_cache.stamp(library), _cache.digest(staged).encode())
+                _cache.replace(staged, library)
+            finally:
+                staged.unlink(missing_ok=True)
     spec = importlib.util.spec_from_file_location(
         "symse3._fastcall", library, loader=importlib.machinery.ExtensionFileLoader(
             "symse3._fastcall", str(library)))

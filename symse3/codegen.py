@@ -11,9 +11,12 @@ atomically, which makes concurrent builds of the same source safe (from threads 
 
 The cache heals itself (``symse3._cache``): each library has a SHA-256 stamp; a library whose
 stamp does not match (truncated, overwritten) or that fails to load (another architecture,
-another compiler's runtime) is rebuilt once, with a one-line :class:`CacheWarning`. Temporary
-files of an interrupted build are removed by later builds. A cache folder that cannot be created
-or written falls back to a per-user folder in the system's temporary directory, with a warning.
+another compiler's runtime) is rebuilt once, with a one-line :class:`CacheWarning`. Each library
+is built under a lock on its cache entry (once, however many threads and processes ask), and
+temporary files of an interrupted build are removed by later builds. Code is loaded only from a
+cache folder that belongs to the user and that no other account may write; one that cannot be
+created, written or trusted falls back to a per-user folder in the system's temporary directory,
+else to a private folder, with a warning.
 
 ``build(..., batch=True)`` also compiles a loop over n items per function, which
 :func:`batch` loads as a :class:`~symse3.cfunction.BatchFunction`; :class:`CFunction` calls one
@@ -174,7 +177,7 @@ def _compile(cc: str, flags: list[str], c_file: Path, library: Path) -> None:
         if proc.returncode != 0:
             raise CompileError(f"{' '.join(cmd)} failed:\n{proc.stderr.strip()}")
         _cache.write_atomic(_cache.stamp(library), _cache.digest(staged).encode())
-        os.replace(staged, library)
+        _cache.replace(staged, library)
     finally:
         staged.unlink(missing_ok=True)
 
@@ -242,18 +245,34 @@ def build(functions, name: str, directory=None, native: bool = True,
         digest = hashlib.sha256(key).hexdigest()[:16]
         root = None if directory is not None else cache_dir()
         out = Path(directory) if root is None else root / f"{name}-{digest}"
-        out.mkdir(parents=True, exist_ok=True)
-        c_file, header = out / c_tmp.name, out / h_tmp.name
         library = out / f"{name}-{digest}{'.dll' if sys.platform == 'win32' else '.so'}"
-        if root is None:
-            _cache.remove_stale_temporaries(f"*{_cache.TMP}", out)
-        else:  # an interrupted build of any library of the cache (its key may differ from ours)
-            _cache.remove_stale_temporaries(f"*/*{_cache.TMP}", root)
-        for src, dst in ((c_tmp, c_file), (h_tmp, header)):
-            if not dst.exists() or dst.read_bytes() != src.read_bytes():
-                _cache.write_atomic(dst, src.read_bytes())
-    return CompiledLibrary(name, c_file, header, library,
-                           _load_healed(functions, cc, flags, c_file, library))
+        sources = {out / c_tmp.name: c_tmp.read_bytes(), out / h_tmp.name: h_tmp.read_bytes()}
+    if root is not None:
+        _cache.sweep(root)  # interrupted builds of other libraries (their keys may differ)
+    c_file, header = sources
+    for attempt in range(2):
+        try:
+            with _cache.entry(out):
+                _write_sources(sources, warn=root is not None)
+                loaded = _load_healed(functions, cc, flags, c_file, library)
+            return CompiledLibrary(name, c_file, header, library, loaded)
+        except (CompileError, OSError):
+            if attempt or c_file.exists():
+                raise
+            # the folder was deleted while the compiler ran ("delete the cache at any time"):
+            # build once more
+
+
+def _write_sources(sources: dict[Path, bytes], warn: bool) -> None:
+    """Put the generated C and header in place; a cached copy that differs is damaged."""
+    for path, data in sources.items():
+        old = _cache.read(path)
+        if old == data:
+            continue
+        if warn and (old is not None or path.exists()):
+            warnings.warn(f"symse3: rewriting the damaged cached source {path}", CacheWarning,
+                          stacklevel=4)
+        _cache.write_atomic(path, data)
 
 
 def _load_healed(functions, cc: str, flags: list[str], c_file: Path, library: Path) -> dict:
@@ -364,21 +383,23 @@ def time_c(function: ca.Function, inputs, inner: int = 1, repeats: int = 21,
     harness = lib.c_file.with_name(f"time_{function.name()}.c")
     exe = lib.c_file.with_name(f"time_{function.name()}")
     text = _HARNESS % {"header": lib.header.name, "f": function.name()}
-    if not harness.exists() or harness.read_text() != text:
-        _cache.write_atomic(harness, text.encode())
-    if not exe.exists() or exe.stat().st_mtime < harness.stat().st_mtime:
-        staged = _cache.staging(exe)
-        cc = find_compiler()
-        size = lib.c_file.stat().st_size + lib.header.stat().st_size  # as build() keyed it
-        flags = [f for f in compile_flags(cc, source_bytes=size) if f not in ("-fPIC", "-shared")]
-        cmd = [cc, *flags, str(harness), str(lib.c_file), "-o", str(staged), "-lm"]
-        try:
-            proc = subprocess.run(cmd, capture_output=True, text=True)
-            if proc.returncode != 0:
-                raise CompileError(f"{' '.join(cmd)} failed:\n{proc.stderr.strip()}")
-            os.replace(staged, exe)
-        finally:
-            staged.unlink(missing_ok=True)
+    with _cache.entry(lib.c_file.parent):
+        if _cache.read(harness) != text.encode():
+            _cache.write_atomic(harness, text.encode())
+        if not exe.is_file() or exe.stat().st_mtime < harness.stat().st_mtime:
+            staged = _cache.staging(exe)
+            cc = find_compiler()
+            size = lib.c_file.stat().st_size + lib.header.stat().st_size  # as build() keyed it
+            flags = [f for f in compile_flags(cc, source_bytes=size)
+                     if f not in ("-fPIC", "-shared")]
+            cmd = [cc, *flags, str(harness), str(lib.c_file), "-o", str(staged), "-lm"]
+            try:
+                proc = subprocess.run(cmd, capture_output=True, text=True)
+                if proc.returncode != 0:
+                    raise CompileError(f"{' '.join(cmd)} failed:\n{proc.stderr.strip()}")
+                _cache.replace(staged, exe)
+            finally:
+                staged.unlink(missing_ok=True)
     data = b"".join(
         np.asarray(ca.DM(x).full(), dtype=np.float64).flatten(order="F").tobytes()
         for x in inputs

@@ -5,6 +5,7 @@ a temporary one. Damage is done between two processes, as a user's disk would do
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import socket
 import stat
@@ -94,18 +95,39 @@ def test_library_without_stamp_is_rebuilt(tmp_path, built):
     assert "no checksum stamp" in line
 
 
-def test_temporaries_of_interrupted_builds_are_removed(tmp_path):
-    """kill -9 in the middle of a compile leaves the compiler's output behind; the next build
-    in that folder removes it (and leaves a live process's temporaries alone)."""
-    slow_cc = tmp_path / "slow-cc"
-    slow_cc.write_text(textwrap.dedent("""\
+def _compiler(tmp_path, body: str) -> Path:
+    """A compiler wrapper: ``body`` runs for the library compiles (output ``*.tmp``), then the
+    real compiler; the -march=native probes go straight to the real one."""
+    wrapper = tmp_path / "wrapped-cc"
+    wrapper.write_text(textwrap.dedent(f"""\
         #!/bin/sh
         out=""
-        while [ $# -gt 0 ]; do [ "$1" = -o ] && out="$2"; shift; done
-        case "$out" in *.tmp) echo partial > "$out"; sleep 120;; esac
-        exit 1  # the -march=native probe: not supported
+        for a in "$@"; do [ "$prev" = -o ] && out="$a"; prev="$a"; done
+        case "$out" in *.tmp) {body};; esac
+        exec {codegen.find_compiler()} "$@"
     """))
-    slow_cc.chmod(slow_cc.stat().st_mode | stat.S_IEXEC)
+    wrapper.chmod(wrapper.stat().st_mode | stat.S_IEXEC)
+    return wrapper
+
+
+def _hold_lock(folder: Path) -> subprocess.Popen:
+    """Another process (as in another PID namespace: its pid means nothing here) building in
+    the cache entry ``folder``: it holds the entry's lock until killed."""
+    folder.mkdir(parents=True, exist_ok=True)
+    code = ("import fcntl, os, sys, time; fd = os.open(sys.argv[1], os.O_RDWR | os.O_CREAT); "
+            "fcntl.flock(fd, fcntl.LOCK_EX); print('locked', flush=True); time.sleep(300)")
+    holder = subprocess.Popen([sys.executable, "-c", code, str(folder / _cache.LOCK)],
+                              stdout=subprocess.PIPE, text=True)
+    assert holder.stdout.readline().strip() == "locked"
+    return holder
+
+
+def test_temporaries_of_interrupted_builds_are_removed(tmp_path):
+    """kill -9 in the middle of a compile leaves the compiler's output behind; the next build
+    removes it. A build in progress elsewhere is left alone, whatever its temporaries are
+    named: liveness is the entry's lock, not a pid (a process of another PID namespace on the
+    same host has a pid that is dead here)."""
+    slow_cc = _compiler(tmp_path, 'echo partial > "$out"; sleep 120; exit 1')
     cache = tmp_path / "cache"
     child = subprocess.Popen([sys.executable, "-c", CHILD], start_new_session=True,
                              env={**os.environ, "SYMSE3_CACHE": str(cache), "CC": str(slow_cc)},
@@ -116,18 +138,139 @@ def test_temporaries_of_interrupted_builds_are_removed(tmp_path):
     os.killpg(child.pid, signal.SIGKILL)
     child.wait()
     (left,) = list(cache.rglob("*.tmp"))  # the interrupted build's output
-    host = socket.gethostname()
-    live = left.with_name(f"other.so.{host}.{os.getpid()}.1{_cache.TMP}")
-    live.write_text("a build in progress")
-    old_remote = left.with_name(f"other.so.elsewhere.1.1{_cache.TMP}")
-    old_remote.write_text("from a crashed node")
-    os.utime(old_remote, (time.time() - 2 * _cache.STALE_SECONDS,) * 2)
-    new_remote = left.with_name(f"new.so.elsewhere.1.1{_cache.TMP}")
-    new_remote.write_text("maybe still compiling")
-    healed = _child(cache)
+    busy = cache / "other_library-0123456789abcdef"
+    holder = _hold_lock(busy)
+    dead_pid = max(int(p) for p in os.listdir("/proc") if p.isdigit()) + 1000
+    live = busy / f"other.so.{socket.gethostname()}.{dead_pid}.1{_cache.TMP}"
+    live.write_text("a build in progress in another PID namespace")
+    try:
+        healed = _child(cache)
+        assert healed.returncode == 0, healed.stderr
+        assert not left.exists() and live.exists()
+    finally:
+        holder.kill()
+        holder.wait()
+    again = _child(cache)  # that build died: its temporaries are stale now
+    assert again.returncode == 0, again.stderr
+    assert not live.exists()
+
+
+def test_deleting_the_cache_while_the_compiler_runs(tmp_path):
+    """The cache may be deleted at any time, even during a compile: the build starts again."""
+    go = tmp_path / "go"
+    waiting = tmp_path / "waiting"
+    cc = _compiler(tmp_path, f'[ -e {go} ] || {{ touch {waiting}; while [ ! -e {go} ]; do '
+                             'sleep 0.05; done; }')
+    cache = tmp_path / "cache"
+    child = subprocess.Popen([sys.executable, "-c", CHILD],
+                             env={**os.environ, "SYMSE3_CACHE": str(cache), "CC": str(cc)},
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not waiting.exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    shutil.rmtree(cache)
+    go.touch()
+    out, err = child.communicate(timeout=300)
+    assert child.returncode == 0, err
+    assert Path(out.strip()).is_file()
+
+
+def test_one_compile_per_library_from_threads_and_processes(tmp_path):
+    """4 threads in each of 2 processes make the same first call at once: one compile."""
+    log = tmp_path / "compiles"
+    cc = _compiler(tmp_path, f'echo "$out" >> {log}')
+    code = textwrap.dedent("""
+        import concurrent.futures as cf
+        from symse3 import codegen, se3
+        f = se3.log.function()
+        with cf.ThreadPoolExecutor(4) as pool:
+            libs = list(pool.map(lambda _: codegen.build([f], "cache_once").library, range(4)))
+        assert len(set(libs)) == 1, libs
+    """)
+    env = {**os.environ, "SYMSE3_CACHE": str(tmp_path / "cache"), "CC": str(cc)}
+    children = [subprocess.Popen([sys.executable, "-c", code], env=env, stderr=subprocess.PIPE,
+                                 text=True) for _ in range(2)]
+    for c in children:
+        assert c.wait(timeout=300) == 0, c.stderr.read()
+    assert len(log.read_text().splitlines()) == 1, log.read_text()
+
+
+def test_a_stamp_damaged_in_its_text_is_healed(tmp_path, built):
+    sha = built.with_name(built.name + ".sha256")
+    text = bytearray(sha.read_bytes())
+    text[3] ^= 0xFF  # no longer ASCII
+    sha.write_bytes(bytes(text))
+    healed = _child(tmp_path)
     assert healed.returncode == 0, healed.stderr
-    assert not left.exists() and not old_remote.exists()
-    assert live.exists() and new_remote.exists()
+    (line,) = _warnings(healed.stderr)
+    assert "stamp is damaged" in line
+    after = _child(tmp_path)
+    assert after.returncode == 0 and not _warnings(after.stderr), after.stderr
+
+
+@pytest.mark.parametrize("which", ["stamp", "library", "source"])
+def test_a_folder_where_a_cache_file_should_be(tmp_path, built, which):
+    path = {"stamp": built.with_name(built.name + ".sha256"), "library": built,
+            "source": built.with_name("cache_child.c")}[which]
+    path.unlink()
+    (path / "inside").mkdir(parents=True)
+    healed = _child(tmp_path)
+    assert healed.returncode == 0, healed.stderr
+    assert len(_warnings(healed.stderr)) == 1, healed.stderr
+    assert path.is_file()
+    after = _child(tmp_path)
+    assert after.returncode == 0 and not _warnings(after.stderr), after.stderr
+
+
+def test_a_damaged_fastcall_extension_is_rebuilt_with_a_warning(tmp_path):
+    code = "from symse3 import cfunction; print(cfunction.fastcall_module() is not None)"
+    first = _child(tmp_path, code=code)
+    assert first.returncode == 0 and first.stdout.strip() == "True", first.stderr
+    (library,) = [p for p in tmp_path.glob("fastcall-*/_fastcall*") if p.suffix == ".so"]
+    library.write_bytes(library.read_bytes()[:1000])
+    healed = _child(tmp_path, code=code)
+    assert healed.returncode == 0 and healed.stdout.strip() == "True", healed.stderr
+    (line,) = _warnings(healed.stderr)
+    assert "rebuilding the cached extension" in line
+
+
+def test_a_group_writable_cache_folder_is_not_used(tmp_path):
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    shared.chmod(0o777)
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    res = _child(shared, env={"TMPDIR": str(tmp)})
+    assert res.returncode == 0, res.stderr
+    (line,) = _warnings(res.stderr)
+    assert "may be written by other accounts" in line
+    assert not Path(res.stdout.strip()).is_relative_to(shared)
+
+
+@pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() != 0,
+                    reason="making a folder of another account needs root")
+def test_a_cache_folder_of_another_account_is_never_loaded_from(tmp_path):
+    """A library planted in the fallback folder by another account (uid 65534) is not loaded,
+    nor one in a configured folder that account owns: a private folder is used instead."""
+    planted = tmp_path / "planted"
+    assert _child(planted).returncode == 0  # a real library, then handed to the other account
+    tmp = tmp_path / "tmp"
+    tmp.mkdir(mode=0o1777)
+    fallback = tmp / f"symse3-cache-{os.getuid()}"
+    shutil.copytree(planted, fallback)
+    for folder in (planted, fallback):
+        for p in [folder, *folder.rglob("*")]:
+            os.chown(p, 65534, 65534)
+    unwritable = tmp_path / "a-file"
+    unwritable.write_text("not a folder")
+    for configured in (unwritable / "cache", planted):
+        res = _child(configured, env={"TMPDIR": str(tmp)})
+        assert res.returncode == 0, res.stderr
+        (line,) = _warnings(res.stderr)
+        assert "belongs to another account (uid 65534)" in line and "private folder" in line
+        used = Path(res.stdout.strip())
+        assert not used.is_relative_to(planted) and not used.is_relative_to(fallback)
+        assert _cache.untrusted(used.parent.parent) is None
 
 
 def test_unwritable_cache_falls_back_to_a_temporary_folder(tmp_path):
