@@ -19,6 +19,7 @@ import inspect
 import casadi as ca
 import numpy as np
 
+from symse3._checks import all_finite, as_floats
 from symse3._numeric import FrontDoor
 from symse3._series import MAX_ANGLE
 
@@ -76,17 +77,15 @@ def check_symbolic(x, kind: str, name: str):
 def check_numeric(x, kind: str, name: str) -> np.ndarray:
     """Check a numeric argument and return it as a float64 array of the kind's shape.
 
-    Vectors are accepted with shape (n,), (n, 1) or (1, n); matrices with their exact shape.
-    Rotations (and the rotation block of poses) must be orthonormal with det +1 within
-    ``ORTHONORMAL_TOL``: use ``so3.project`` / ``se3.project`` for drifted matrices.
+    One value, not a batch: vectors are accepted with shape (n,), (n, 1) or (1, n); matrices
+    with their exact shape (the batched front doors of ``symse3._numeric`` read (1, n) as a
+    batch of one). Rotations (and the rotation block of poses) must be orthonormal with det +1
+    within ``ORTHONORMAL_TOL``: use ``so3.project`` / ``se3.project`` for drifted matrices.
+    Text, complex numbers and integers too large for a float are refused
+    (``symse3._checks.as_floats``).
     """
     shape, what = spec(kind)
-    if isinstance(x, ca.DM):
-        x = x.full()
-    try:
-        a = np.asarray(x, dtype=float)
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"{name}: expected {what}, got {type(x).__name__}") from err
+    a = as_floats(x, name, what)
     if shape == (1, 1):
         if a.size != 1:
             raise ValueError(f"{name}: expected {what}, got an array of shape {a.shape}")
@@ -97,7 +96,7 @@ def check_numeric(x, kind: str, name: str) -> np.ndarray:
         a = a.reshape(shape)
     elif a.shape != shape:
         raise ValueError(f"{name}: expected {what}, got an array of shape {a.shape}")
-    if not np.isfinite(a.sum()):  # a sum is finite only if every entry is
+    if not all_finite(a):
         raise ValueError(f"{name}: expected finite numbers, got {a.tolist()}")
     if kind in ("rotvec", "twist") and np.linalg.norm(a[:3]) > MAX_ANGLE:
         raise ValueError(f"{name}: rotation angle {np.linalg.norm(a[:3]):.3g} rad is beyond "
@@ -118,11 +117,11 @@ def check_numeric(x, kind: str, name: str) -> np.ndarray:
 
 
 def check_real(x, name: str) -> float:
-    """A finite float, or ValueError naming the argument."""
-    try:
-        v = float(x)
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"{name}: expected a number, got {x!r}") from err
+    """A finite float, or ValueError naming the argument (text such as ``"1"`` included)."""
+    a = as_floats(x, name, "a number")
+    if a.size != 1:
+        raise ValueError(f"{name}: expected a number, got an array of shape {a.shape}")
+    v = float(a.reshape(()))
     if not np.isfinite(v):
         raise ValueError(f"{name}: expected a finite number, got {v}")
     return v

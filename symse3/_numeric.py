@@ -30,6 +30,7 @@ import warnings
 import casadi as ca
 import numpy as np
 
+from symse3._checks import as_floats
 from symse3._series import MAX_ANGLE
 
 __all__ = ["FrontDoor", "NumericWarning", "batch_backend"]
@@ -44,10 +45,10 @@ class NumericWarning(UserWarning):
 
 
 def _is_bad_number(x):
-    """1 if an entry of x is inf or NaN: their sum is then inf or NaN too (as in the Python
-    check, numbers that overflow the sum count as well; one absolute value per item, not one per
-    entry)."""
-    return 1 - (ca.fabs(ca.sum1(ca.vec(x))) <= _DBL_MAX)
+    """1 if an entry of x is inf or NaN, entry by entry (NaN fails every comparison): a test of
+    their sum would also flag finite numbers whose sum overflows, as 1e308 + 1e308."""
+    x = ca.vec(x)
+    return ca.sum1(ca.fabs(x) <= _DBL_MAX) < x.numel()
 
 
 def _off(A, B, tol: float):
@@ -226,13 +227,7 @@ class FrontDoor:
     def _array(self, x, i: int) -> np.ndarray:
         from symse3._dual import spec
 
-        if isinstance(x, ca.DM):
-            x = x.full()
-        try:
-            return np.asarray(x, dtype=np.float64)
-        except (TypeError, ValueError) as err:
-            raise ValueError(f"{self.names[i]}: expected {spec(self.kinds[i])[1]}, got "
-                             f"{type(x).__name__}") from err
+        return as_floats(x, self.names[i], spec(self.kinds[i])[1])
 
     def _diagnose(self, items, shape, flagged, status):
         """Raise the error of the first flagged item that the Python checks reject (the checks

@@ -80,7 +80,8 @@ def _summary(found: list, noun: str = "claims") -> str:
     counts = {r: sum(v.result == r for v in found) for r in ("pass", "FAIL")}
     failed_steps = sum(v.result == "FAIL (step failed)" for v in found)
     others = len(found) - counts["pass"] - counts["FAIL"] - failed_steps
-    text = f"{counts['pass']} of {len(found)} {noun} pass, {counts['FAIL'] + failed_steps} fail"
+    of = f"{len(found)} {noun}".strip()
+    text = f"{counts['pass']} of {of} pass, {counts['FAIL'] + failed_steps} fail"
     if failed_steps:
         text += f" ({failed_steps} because their step failed)"
     return text + (f", {others} not checked" if others else "")
@@ -91,8 +92,7 @@ def _headline(run: Run) -> str:
     for kind, noun in (("speed", "speed targets"), ("consistency", "consistency checks")):
         found = run.of_kind(kind)
         if found:
-            met = sum(v.result == "pass" for v in found)
-            text += f"; {met} of {len(found)} {noun} pass"
+            text += f"; {noun}: {_summary(found, noun='')}"
     failed = [s for s in run.not_run if s.status == "failed"]
     skipped = [s for s in run.not_run if s.status == "skipped"]
     if failed:

@@ -7,8 +7,9 @@ prints for ad*_X in eq. (11). Pinocchio orders twists (v, omega): convert with :
 :func:`from_pin` at that boundary.
 
 Every function accepts CasADi SX/MX expressions (and returns an expression) or numbers (and
-returns float64 numpy arrays; vectors as (6,), (6, 1) or (1, 6)); numeric input is checked, and
-a wrong shape, a non-finite entry or a rotation block that is not a rotation raises ValueError.
+returns float64 numpy arrays; a vector as (6,) or (6, 1), while (1, 6) is a batch of one, as
+(n, 6) is a batch of n); numeric input is checked, and a wrong shape, a non-finite entry,
+complex numbers, text or a rotation block that is not a rotation raises ValueError.
 :func:`project` and the Pinocchio conversions are numeric (or symbolic) helpers.
 
 Examples
@@ -624,16 +625,14 @@ def project(g) -> np.ndarray:
     Raises
     ------
     ValueError
-        Input that is not a finite 4x4 matrix.
+        Input that is not a finite 4x4 matrix, or a rank-deficient rotation block.
 
     Examples
     --------
     >>> bool(np.allclose(project(1.01 * np.eye(4)), np.eye(4)))
     True
     """
-    a = np.asarray(g, dtype=float)
-    if a.shape != (4, 4) or not np.all(np.isfinite(a)):
-        raise ValueError(f"g: expected a finite 4x4 pose, got shape {a.shape}")
+    a = check_numeric(g, "mat:4x4", "g")
     out = np.eye(4)
     out[:3, :3] = so3.project(a[:3, :3])
     out[:3, 3] = a[:3, 3]

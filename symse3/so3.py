@@ -1,11 +1,11 @@
 """The rotation group SO(3): hat/vee, exponential, principal logarithm and right Jacobians.
 
 Every function but :func:`project` accepts CasADi SX/MX expressions (and returns an
-expression) or numbers (and returns float64 numpy arrays): vectors as shape (3,), (3, 1) or
-(1, 3), matrices 3x3. Values and their first and second CasADi derivatives are exact at rotation
-angle 0 and accurate up to angle pi (see ``symse3._series``). Numeric input is checked: a wrong
-shape, a non-finite entry, or a matrix that is not a rotation (``R^T R = I``, ``det R = 1``
-within 1e-9) raises ValueError.
+expression) or numbers (and returns float64 numpy arrays): a vector as shape (3,) or (3, 1)
+((1, 3) is a batch of one), matrices 3x3. Values and their first and second CasADi derivatives
+are exact at rotation angle 0 and accurate up to angle pi (see ``symse3._series``). Numeric
+input is checked: a wrong shape, a non-finite entry, complex numbers, text, or a matrix that is
+not a rotation (``R^T R = I``, ``det R = 1`` within 1e-9) raises ValueError.
 
 Conventions (docs/conventions.md): ``hat(w) @ s = w x s``; right Jacobian
 ``exp(w + d) = exp(w) exp(J_r(w) d) + O(|d|^2)``.
@@ -441,14 +441,27 @@ def project(R) -> np.ndarray:
     Raises
     ------
     ValueError
-        Input that is not a finite 3x3 matrix.
+        Input that is not a finite 3x3 matrix, or a rank-deficient one (smallest singular value
+        below ``RANK_TOL`` times the largest): its columns no longer span a frame, and the
+        rotation returned would be an arbitrary one (the identity for zeros).
 
     Examples
     --------
     >>> np.allclose(project(1.01 * np.eye(3)), np.eye(3))
     True
+    >>> project(np.diag([1.0, 1.0, 0.0]))
+    Traceback (most recent call last):
+    ...
+    ValueError: R: rank-deficient matrix (singular values [1, 1, 0]): no unique nearest rotation
     """
     A = check_numeric(R, "mat3", "R")
-    U, _, Vt = np.linalg.svd(A)
+    U, s, Vt = np.linalg.svd(A)
+    if s[2] <= RANK_TOL * s[0] or s[0] == 0.0:
+        raise ValueError(f"R: rank-deficient matrix (singular values "
+                         f"[{', '.join(f'{v:.3g}' for v in s)}]): no unique nearest rotation")
     S = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))])
     return U @ S @ Vt
+
+
+#: :func:`project` refuses a matrix whose smallest singular value is below this times the largest
+RANK_TOL = 1e-9

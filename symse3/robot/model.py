@@ -18,6 +18,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
+from symse3._checks import all_finite, as_floats, first_nonfinite
 from symse3._dual import is_symbolic, to_numpy
 from symse3.robot import algorithms as alg
 from symse3.robot import tree
@@ -67,6 +68,14 @@ _MATRICES = ("fk", "jacobian", "mass_matrix")
 def _mapped(f: ca.Function, n: int) -> ca.Function:
     """``f.map(n)``, kept for the batch sizes used most recently."""
     return f.map(n)
+
+
+def _item_shape(name: str, f: ca.Function) -> tuple:
+    """The numpy shape of one item's result: a matrix, a vector, or a float."""
+    rows, width = f.size_out(0)
+    if name in _MATRICES:
+        return (rows, width)
+    return (rows,) if rows > 1 else ()
 
 
 class Robot:
@@ -195,6 +204,8 @@ class Robot:
         else:
             shape = np.broadcast_shapes(*leads)
             n = int(np.prod(shape))
+            if n == 0:  # an empty batch: an empty result of the right shape
+                return np.zeros((*shape, *_item_shape(name, f)))
             cols = [np.broadcast_to(a if lead is not None else a.reshape(self.nq),
                                     (*shape, self.nq)).reshape(n, self.nq).T for a, lead in items]
             res = np.array(_mapped(f, n)(*cols), dtype=float)  # (rows, n * cols), side by side
@@ -211,10 +222,7 @@ class Robot:
         """``(array, leading shape)`` of joint vectors: (nq,) or (nq, 1) is one (None), and
         (..., nq) a batch with that leading shape. ValueError for other shapes or non-finite
         numbers."""
-        try:
-            a = np.asarray(x.full() if isinstance(x, ca.DM) else x, dtype=float)
-        except (TypeError, ValueError) as err:
-            raise ValueError(f"{name}: expected {self.nq} numbers, got {type(x).__name__}") from err
+        a = as_floats(x, name, f"{self.nq} numbers")
         if a.shape in ((self.nq,), (self.nq, 1)):
             lead = None
         elif a.ndim >= 2 and a.shape[-1] == self.nq:
@@ -222,8 +230,8 @@ class Robot:
         else:
             raise ValueError(f"{name}: expected a vector of {self.nq} joint values (or an array "
                              f"(..., {self.nq}) of them), got shape {a.shape}")
-        if not np.isfinite(a.sum()):
-            bad = np.argwhere(~np.isfinite(a.reshape(-1, self.nq)).all(axis=1))[0, 0]
+        if not all_finite(a):
+            bad = first_nonfinite(a.reshape(-1, self.nq))
             raise ValueError(f"{name}: expected finite numbers, got "
                              f"{a.reshape(-1, self.nq)[bad].tolist()}"
                              + (f" at row {bad} of the batch" if lead else ""))
@@ -240,10 +248,7 @@ class Robot:
         return x
 
     def _check_numeric(self, x, name):
-        try:
-            a = np.asarray(x.full() if isinstance(x, ca.DM) else x, dtype=float)
-        except (TypeError, ValueError) as err:
-            raise ValueError(f"{name}: expected {self.nq} numbers, got {type(x).__name__}") from err
+        a = as_floats(x, name, f"{self.nq} numbers")
         if a.shape not in ((self.nq,), (self.nq, 1), (1, self.nq)):
             raise ValueError(f"{name}: expected a vector of {self.nq} joint values, got shape "
                              f"{a.shape}")
