@@ -73,9 +73,11 @@ def run(name: str, out: Path, quick: bool = False, quiet: bool = False) -> list[
         try:
             metadata.distribution(needs)
         except metadata.PackageNotFoundError:
+            extra = EXTRAS.get(needs)
+            how = (f"from a clone: python3 -m pip install -e '.[{extra}]'" if extra else
+                   f"python3 -m pip install {needs}")
             raise StepSkipped(f"needs the optional package {needs}, which is not installed; "
-                              f"from a clone: python3 -m pip install -e '.[{EXTRAS[needs]}]'"
-                              ) from None
+                              f"{how}") from None
     out.mkdir(parents=True, exist_ok=True)
     with _silenced() if quiet else contextlib.nullcontext():
         return list(module.make(out, quick=quick))

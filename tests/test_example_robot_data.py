@@ -147,8 +147,11 @@ def test_a_step_that_needs_a_missing_package_is_skipped(monkeypatch, tmp_path, c
     from symse3 import cli
 
     monkeypatch.setattr(fig_panda_mobile_base, "NEEDS", "no-such-distribution-symse3")
-    with pytest.raises(StepSkipped, match="needs no-such-distribution-symse3, which is not "
-                                          "installed"):
+    with pytest.raises(StepSkipped, match="needs the optional package "
+                                          "no-such-distribution-symse3, which is not installed"):
         run("fig_panda_mobile_base", tmp_path)
     assert cli.main(["reproduce", "--only", "fig_panda", "--out", str(tmp_path), "--quiet"]) == 0
-    assert "skipped fig_panda_mobile_base needs no-such-distribution" in capsys.readouterr().err
+    assert ("skipped fig_panda_mobile_base: needs the optional package no-such-distribution"
+            in capsys.readouterr().err)
+    assert "| fig_panda_mobile_base | skipped | needs the optional package" in (
+        tmp_path / "report.md").read_text()

@@ -7,7 +7,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from conftest import central_differences, rotvecs, unit_axes
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from symse3 import se3, so3
@@ -111,13 +111,17 @@ def test_jacobian_relations(w):
 
 @FEW
 @given(w=rotvecs())
+@example(w=np.array([0.0, 3.8936e-4, 3.8936e-4]))
 def test_against_pinocchio(w):
     R = so3.exp(w)
     np.testing.assert_allclose(R, pin.exp3(w), atol=1e-14)
     np.testing.assert_allclose(so3.right_jacobian(w), pin.Jexp3(w), atol=1e-13)
     if np.linalg.norm(w) < np.pi - 1e-6:  # at pi the two logarithms may differ in sign
         np.testing.assert_allclose(so3.log(R), pin.log3(R), atol=1e-12)
-        np.testing.assert_allclose(so3.right_jacobian_inv(so3.log(R)), pin.Jlog3(R), atol=1e-10)
+        # Pinocchio's Jlog3 of R loses up to 2e-10 near 5e-4 rad: at the example, entry (1, 2)
+        # is 1.2633434197174797e-08 here, 1.2451e-08 there; 50-digit mpmath: 1.26334341971748e-08
+        # (test_accuracy checks ours against mpmath to 1e-15)
+        np.testing.assert_allclose(so3.right_jacobian_inv(so3.log(R)), pin.Jlog3(R), atol=1e-9)
 
 
 # ---------------------------------------------------------------- symbolic front door
