@@ -122,7 +122,9 @@ class InteriorPoint:
         start (else the slacks start at the distance to the bounds, at least 1e-2, and the bound
         duals at mu0 / s). ``log``: a list to which the residuals of every iteration are
         appended. Returns X, U, ``duals``, ``converged``, ``iterations``, ``cost``, the final
-        ``residuals`` and ``mu``."""
+        ``residuals`` and ``mu``, and ``finite``: False when an iterate, its residuals or its
+        cost stopped being finite numbers (then it is never ``converged``: the residuals of a
+        NaN iterate can read 0, as ``fmax`` ignores NaN)."""
         X, U = np.array(X, dtype=float, order="F"), np.array(U, dtype=float, order="F")
         bounds = self.bounds(lo_s, hi_s, lo_t, hi_t)
         if duals is None:
@@ -134,8 +136,11 @@ class InteriorPoint:
         Ds, Dt = _pack_duals(duals, Bs, Bt, self.m_s, self.m_t)
         lam, nu = duals["lam"], duals["nu"]
         mu_min = tol_complementarity / 10
-        it, converged, res, mu = 0, False, {}, np.nan
+        it, converged, res, mu, cost = 0, False, {}, np.nan, np.nan
+        finite = _all_finite(X, U, lam, nu, Ds, Dt)
         for it in range(max_iter + 1):
+            if not finite:
+                break
             for delta in _DELTAS:
                 out = self._call(X, U, P, pt, lam, nu, Ds, Dt, Bs, Bt, delta, mu_min)
                 if delta == 0.0:                   # the residuals at (X, U): the same each try
@@ -144,22 +149,30 @@ class InteriorPoint:
                     cost = out["cost"].item()
                     if log is not None:
                         log.append(res | {"mu": mu_now})
-                    converged = primal <= tol and dual <= tol_dual and comp <= tol_complementarity
-                    if converged or it == max_iter:
+                    finite = _all_finite(out["residuals"], out["cost"])
+                    converged = (finite and primal <= tol and dual <= tol_dual
+                                 and comp <= tol_complementarity)
+                    if converged or it == max_iter or not finite:
                         break
                 if np.isfinite(out["finite"].item()):
                     break
-            if converged or it == max_iter or not np.isfinite(out["finite"].item()):
+            if (converged or it == max_iter or not finite
+                    or not np.isfinite(out["finite"].item())):
                 break
             X, U, lam, nu = out["X_next"], out["U_next"], out["lam_next"], out["nu_next"].ravel()
             Ds, Dt, mu = out["Ds_next"], out["Dt_next"].ravel(), out["mu"].item()
+            finite = _all_finite(X, U, lam, nu, Ds, Dt)
         return {"X": X, "U": U, "duals": _unpack_duals(lam, nu, Ds, Dt, self.m_s, self.m_t),
                 "converged": converged, "iterations": it, "cost": cost, "residuals": res,
-                "mu": mu}
+                "mu": mu, "finite": finite}
 
 
 _OUTPUTS = ("residuals", "cost", "cs", "ct", "X_next", "U_next", "lam_next", "nu_next",
             "Ds_next", "Dt_next", "mu", "finite")
+
+
+def _all_finite(*arrays) -> bool:
+    return all(np.isfinite(np.asarray(a)).all() for a in arrays)
 
 
 def _bounds(lo, hi):

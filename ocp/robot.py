@@ -303,6 +303,14 @@ def _check_inputs(robot, q0, gf, T, Xf, dq0, regularization):
     return q0, dq0, gf, Xf, T, eps
 
 
+def check_start(robot, q0, dq0, limits: bool) -> None:
+    """ValueError if the limits are on and the initial joint state (q0, dq0) is outside them:
+    no motion from there can hold them."""
+    if limits and (np.any(q0 < robot.lower) or np.any(q0 > robot.upper)
+                   or np.any(np.abs(dq0) > robot.velocity_limit)):
+        raise ValueError("q0, dq0: the initial joint state is outside the robot's limits")
+
+
 def solve_robot_motion(robot, q0, gf, T: float, *, N: int = 60, Xf=None, dq0=None, metric=None,
                        limits: bool = True, regularization: float = REGULARIZATION,
                        warm_start: RobotMotion | None = None,
@@ -327,9 +335,7 @@ def solve_robot_motion(robot, q0, gf, T: float, *, N: int = 60, Xf=None, dq0=Non
     q0, dq0, gf, Xf, T, eps = _check_inputs(robot, q0, gf, T, Xf, dq0, regularization)
     N = _check_N(N)
     metric = _as_metric(metric)
-    if limits and (np.any(q0 < robot.lower) or np.any(q0 > robot.upper)
-                   or np.any(np.abs(dq0) > robot.velocity_limit)):
-        raise ValueError("q0, dq0: the initial joint state is outside the robot's limits")
+    check_start(robot, q0, dq0, limits)
     if options is not None and not isinstance(options, dict):
         raise ValueError(f"options: expected a dict of IPOPT options, got {options!r}")
     M_bytes = np.ascontiguousarray(metric.M, dtype=float).tobytes()

@@ -69,6 +69,7 @@ class RobotPlanner:
         """The motion of :func:`~symse3.ocp.solve_robot_motion` for (q0, dq0) -> (gf, Xf) in T."""
         q0, dq0, gf, Xf, T, eps = _robot._check_inputs(self.robot, q0, gf, T, Xf, dq0,
                                                        self.regularization)
+        _robot.check_start(self.robot, q0, dq0, self.limits)  # as a fresh planner (IPOPT) does
         with self._lock:
             if self._last is not None:
                 motion = self._interior(q0, dq0, gf, Xf, T)
@@ -131,7 +132,7 @@ class RobotPlanner:
             out = self.ip.solve(X, U, P, pt, *bounds, duals=duals, tol=self.tol,
                                 max_iter=self.max_iter, mu_warm=_MU_WARM)
             iterations += out["iterations"]
-            if not out["converged"]:
+            if not out["converged"]:  # a non-finite iterate never is: IPOPT takes over
                 return None
             X, U, duals = out["X"], out["U"], out["duals"]
             traj = _robot._trajectory(self.robot, times, X.T, U.T)

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from symse3 import control, se3, sim
-from symse3.ocp import RobotPlanner, SolveError, solve_robot_motion, solve_spline
+from symse3.ocp import RobotPlanner, SolveError, interior, solve_robot_motion, solve_spline
 from symse3.robot import mobile_manipulator
 
 Q0, T = sim.PAPER_Q0, 6.0
@@ -140,11 +140,16 @@ def test_tracked_by_the_workspace_controller_with_its_joints_as_posture(limited,
                      duration=0.01)
 
 
-def test_planner_re_solves_to_the_ipopt_optimum(tight, limited, task):
+@pytest.fixture(scope="module")
+def planner(tight):
+    return RobotPlanner(tight, N=60)
+
+
+def test_planner_re_solves_to_the_ipopt_optimum(planner, tight, limited, task):
     """The interior point warm-started from the previous solution reaches IPOPT's optimum of
     the same NLP to 1e-8 relative in J, with the limits active (IPOPT from the interior
     point's trajectory, without its multipliers, and on the same torque tightenings)."""
-    planner = RobotPlanner(tight, N=60)
+    planner.reset()
     first = planner.solve(Q0, task[0], T, Xf=task[1])
     assert first.stats["solver"] == "ipopt"
     goal = task[0] @ se3.exp([0.0, 0.0, 0.03, 0.02, -0.01, 0.0])
@@ -156,6 +161,34 @@ def test_planner_re_solves_to_the_ipopt_optimum(tight, limited, task):
     assert np.abs(fast.q - ref.q).max() < 1e-5
     for kind in ("position", "velocity", "torque"):
         assert fast.margins[kind].min() > -1e-6
+
+
+def test_a_non_finite_iterate_is_never_reported_as_converged(planner, task, monkeypatch):
+    """A warm interior point whose step turns NaN (seen about once in 100 warm calls: the
+    residuals of the NaN iterate then read 0.0) is not converged: the planner falls back to
+    IPOPT and returns a finite motion. A start outside the limits gets the clear error of a
+    fresh planner on the warm path too."""
+    if planner._last is None:
+        planner.solve(Q0, task[0], T, Xf=task[1])
+    real = planner.ip._iterate
+
+    def poisoned(*args):
+        out = list(real(*args))
+        for name in ("X_next", "lam_next"):
+            k = interior._OUTPUTS.index(name)
+            out[k] = np.full_like(np.asarray(out[k]), np.nan)
+        return out
+
+    monkeypatch.setattr(planner.ip, "_iterate", poisoned)
+    goal = task[0] @ se3.exp([0.0, 0.0, -0.02, -0.01, 0.02, 0.0])
+    motion = planner.solve(Q0, goal, T, Xf=task[1])
+    assert motion.stats["solver"] == "ipopt"
+    assert np.isfinite(motion.q).all() and np.isfinite(motion.J)
+    monkeypatch.undo()
+    outside = Q0 + np.r_[np.zeros(7), 3.0, 0.0]  # wrist joint 5 beyond its limit
+    assert planner._last is not None  # the warm path
+    with pytest.raises(ValueError, match="outside the robot's limits"):
+        planner.solve(outside, goal, T, Xf=task[1])
 
 
 def test_infeasible_task_raises_solve_error(robot):
