@@ -13,12 +13,11 @@ importable from here too.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from symse3 import casteljau, control, ik, limits, se3, so3
+from symse3 import casteljau, control, ik, limits, se3, sim_run, so3
 from symse3._dual import check_real
 from symse3.casteljau import Curve, SampledCurve
 from symse3.codegen import CFunction
@@ -122,11 +121,12 @@ def reference_table(robot, curve, times, mode: str = "exact", joint=None) -> np.
             raise ValueError("reference: a SampledCurve has no exact derivatives; use "
                              "reference_mode='sampled' (or pass the Curve)")
         m = len(times)
-        if len(curve.times) < m or not np.allclose(curve.times[:m], times):
+        i0 = int(np.searchsorted(curve.times, times[0] - 1e-9))  # a window of a long run
+        if len(curve.times) < i0 + m or not np.allclose(curve.times[i0:i0 + m], times):
             raise ValueError("reference: the SampledCurve's times must start with the "
                              "simulation's step times (same dt, long enough)")
-        poses = curve.poses[:m]
-        V = np.vstack([curve.twists, curve.twists[-1:]])[:m]
+        poses = curve.poses[i0:i0 + m]
+        V = np.vstack([curve.twists, curve.twists[-1:]])[i0:i0 + m]
     elif mode == "exact":
         poses, V, A = _curve_values(curve, times)
     else:
@@ -167,8 +167,9 @@ class SimResult:
     ``f_ff, f_pd`` (K, 6): the workspace wrenches of eqs. (18), (19) (zero for the joint
     controller); ``pose_error_angle`` (rad), ``pose_error_translation`` (m) and ``phi``
     (K+1,): of gamma_r^-1 gamma (eq. 15) and eq. (17); ``ee``, ``reference`` (K+1, 4, 4): true
-    end-effector and reference poses; ``drift`` (K+1, n); ``wall_time``: seconds of the one
-    call of the generated run (without building/compiling; with MuJoCo: of the whole loop);
+    end-effector and reference poses; ``drift`` (K+1, n); with ``record_every`` = k these hold
+    every k-th state (and the last) and the steps that start there; ``wall_time``: seconds of
+    the calls of the generated run (without building/compiling; with MuJoCo: of the whole loop);
     ``plant`` "symse3" or "mujoco", ``limits`` the plant's :class:`PlantLimits` (or None);
     ``ik``: the IKResult of the joint controller's reference (or None).
     """
@@ -259,7 +260,7 @@ def simulate(robot=None, reference=None, controller: str = "workspace-dynamic", 
              hold: str = "zoh", reference_mode: str = "exact", q_reference0=None,
              ik_options=None, compiled: bool = True, limits=True,
              limit_handling: control.Limits | None = None, plant: str = "symse3",
-             posture: str = "fixed") -> SimResult:
+             posture: str = "fixed", record_every: int = 1) -> SimResult:
     """Simulate the robot in closed loop with one of the controllers (Sections 4.2, 5, 6.3).
 
     Parameters (all defaulted to the paper setting: ``simulate()`` runs it)
@@ -300,8 +301,13 @@ def simulate(robot=None, reference=None, controller: str = "workspace-dynamic", 
         a trajectory that rides a limit).
     plant : "symse3" (the generated RK4 plant) or "mujoco" (the same generated controller at
         the same rate driving MuJoCo's RK4 on :func:`symse3.robot.to_mjcf`'s model, with
-        MuJoCo's own joint limits and actuator ranges when ``limits`` is on; needs the
-        ``[mujoco]`` extra; symse3.sim_mujoco).
+        MuJoCo's own joint limits and actuator ranges when ``limits`` is on;
+        symse3.sim_mujoco).
+    record_every : keep every k-th state (and the last) in the result, default 1 (all). The
+        generated plant runs in chunks (symse3.sim_run): its memory is that of the kept result
+        plus a constant, so an hour at 1 kHz with ``record_every=10`` needs a few hundred MB
+        (the peaks and statistics of the result are then those of the kept steps; the joint
+        controller's IK reference, and MuJoCo's whole reference table, are held for all steps).
 
     Returns a :class:`SimResult`. Raises ValueError for bad input or a non-finite simulation.
 
@@ -359,6 +365,8 @@ def simulate(robot=None, reference=None, controller: str = "workspace-dynamic", 
     steps = int(round(duration / dt))
     if steps < 1 or abs(steps * dt - duration) > 1e-9 * max(1.0, duration):
         raise ValueError(f"duration: expected a positive multiple of dt = {dt}, got {duration}")
+    if not isinstance(record_every, int | np.integer) or record_every < 1:
+        raise ValueError(f"record_every: expected a positive int, got {record_every!r}")
     times = t_start + dt * np.arange(steps + 1)
     table_times = times if hold == "zoh" else t_start + dt / 2 * np.arange(2 * steps + 1)
 
@@ -374,13 +382,26 @@ def simulate(robot=None, reference=None, controller: str = "workspace-dynamic", 
             raise ValueError("posture='reference' needs a reference that carries its joints "
                              "(e.g. ocp.RobotMotion.curve)")
         joint, _ = _joint_reference(robot, reference, q_ref0, table_times, dt, None)
-    refs = reference_table(robot, reference, table_times, reference_mode, joint)
+
+    def columns(k0, k1):
+        """The reference table for the states k0..k1 (the "sampled" differences with one
+        neighbouring column on each side, so that each column is that of one whole table)."""
+        if hold == "continuous":
+            lo, hi, cut = 2 * k0, 2 * k1, slice(None)
+        else:
+            lo, hi = max(k0 - 1, 0), min(k1 + 1, steps)
+            cut = slice(k0 - lo, k1 - lo + 1)
+        part = None if joint is None else [a[lo:hi + 1] for a in joint]
+        return reference_table(robot, reference, table_times[lo:hi + 1], reference_mode,
+                               part)[:, cut]
+
+    ref0 = columns(0, 0)[:, 0]
 
     Winit = np.diag(robot.mass_matrix(q0))
     J0 = robot.jacobian(q0)
     if dq0 is None:  # the reference twist (workspace), the reference joint rates (joint)
         dq0 = (joint[1][0] if joint is not None
-               else control.weighted_pseudoinverse(J0, Winit) @ refs[16:22, 0])
+               else control.weighted_pseudoinverse(J0, Winit) @ ref0[16:22])
     dq0 = robot._check_numeric(dq0, "dq0")
     q_nominal = q_ref0 if gains.q_nominal is None else gains.q_nominal
     if limit_handling is None and posture == "reference":
@@ -389,33 +410,32 @@ def simulate(robot=None, reference=None, controller: str = "workspace-dynamic", 
                         plant_limits)
     x0 = np.concatenate([q0, dq0, np.zeros(n), np.zeros(n)])
     # the lagging actuators start in equilibrium with the first command
-    y0 = np.array(controller_function(robot, controller, weighting, posture)(x0, refs[:, 0],
+    y0 = np.array(controller_function(robot, controller, weighting, posture)(x0, ref0,
                                                                            p)).ravel()
     x0[2 * n:3 * n] = y0[:n]
 
     if plant == "mujoco":
         from symse3 import sim_mujoco
 
+        refs = columns(0, steps)
         X, Y, E, wall = sim_mujoco.run(robot, controller, weighting, x0, refs, p, steps,
                                        plant_limits, compiled, posture)
+        if not (np.all(np.isfinite(X)) and np.all(np.isfinite(Y)) and np.all(np.isfinite(E))):
+            raise ValueError("simulate: the simulation diverged (non-finite state); reduce dt "
+                             "or the gains")
+        kept = sim_run.recorded(steps, record_every)
+        X, Y, E, at_states = X[:, kept], Y[:, kept[kept < steps]], E[:, kept], refs[:, kept]
     else:
-        run = (compiled_run if compiled else run_function)(robot, controller, weighting, hold,
-                                                           steps, posture)
-        t0 = time.perf_counter()
-        X, Y, E = run(x0, refs, p)
-        wall = time.perf_counter() - t0
-        X, Y, E = np.array(X), np.array(Y), np.array(E)
-    if not (np.all(np.isfinite(X)) and np.all(np.isfinite(Y)) and np.all(np.isfinite(E))):
-        raise ValueError("simulate: the simulation diverged (non-finite state); reduce dt or "
-                         "the gains")
+        X, Y, E, at_states, wall = sim_run.run(robot, controller, weighting, hold, posture,
+                                               compiled, x0, p, columns, steps, record_every)
+        kept = sim_run.recorded(steps, record_every)
     lay = state_layout(n)
     q, dqs = X[lay["q"][0]].T, X[lay["dq"][0]].T
     drift = X[lay["drift"][0]].T
-    ee = np.array(robot.function("fk").map(steps + 1)(q.T)).reshape(4, steps + 1, 4)
-    at_states = refs if hold == "zoh" else refs[:, ::2]
-    limit_time, excursion = _limit_statistics(robot, q, dt)
+    ee = np.array(robot.function("fk").map(len(kept))(q.T)).reshape(4, len(kept), 4)
+    limit_time, excursion = _limit_statistics(robot, q, dt * record_every)
     return SimResult(
-        times=times, q=q, dq=dqs, q_measured=q + drift, tau=Y[:n].T, tau_applied=Y[n:2 * n].T,
+        times=times[kept], q=q, dq=dqs, q_measured=q + drift, tau=Y[:n].T, tau_applied=Y[n:2 * n].T,
         f_ff=Y[2 * n:2 * n + 6].T, f_pd=Y[2 * n + 6:2 * n + 12].T, pose_error_angle=E[0],
         pose_error_translation=E[1], phi=E[2], ee=ee.transpose(1, 0, 2),
         reference=at_states[:16].T.reshape(-1, 4, 4).transpose(0, 2, 1), drift=drift,

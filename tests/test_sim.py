@@ -265,3 +265,63 @@ def test_user_reference_needs_q0_and_sampled_curves_need_sampled_mode(robot):
     with pytest.raises(ValueError, match="steps"):
         sim.run_function(robot, "joint", "constant", "zoh", 0)
     assert isinstance(sim.step_function(robot), ca.Function)
+
+
+def test_a_long_run_is_the_whole_run_in_chunks(robot):
+    """The simulator runs the generated loop in chunks of sim_run.CHUNK steps, carrying the
+    state across: in CasADi's virtual machine (no compiler rounding) a run over three chunks
+    equals ONE mapaccum over all its steps bit for bit, and keeping every 7th state keeps
+    exactly those states."""
+    from symse3 import sim_run
+
+    steps = 2 * sim_run.CHUNK + 37
+    kw = dict(controller="workspace-pinv", duration=steps * 1e-3, compiled=False,
+              disturbances=DRIFT)
+    res = sim.simulate(robot, **kw)
+    ref = sim.paper_reference(robot)
+    refs = sim.reference_table(robot, ref, 1e-3 * np.arange(steps + 1))
+    whole = sim.run_function(robot, "workspace-pinv", "inertia_diagonal", "zoh", steps)
+    x0 = np.r_[res.q[0], res.dq[0], np.zeros(2 * robot.nq)]
+    x0[2 * robot.nq:3 * robot.nq] = res.tau_applied[0]  # the lag starts at the first command
+    X, Y, E = (np.array(a) for a in whole(x0, refs, res.params))
+    n = robot.nq
+    assert np.array_equal(X[:n].T, res.q) and np.array_equal(X[n:2 * n].T, res.dq)
+    assert np.array_equal(Y[:n].T, res.tau) and np.array_equal(E[0], res.pose_error_angle)
+    kept = sim.simulate(robot, **kw, record_every=7)
+    idx = np.r_[np.arange(0, steps + 1, 7), steps]
+    assert np.array_equal(kept.times, res.times[idx]) and np.array_equal(kept.q, res.q[idx])
+    assert np.array_equal(kept.tau, res.tau[idx[idx < steps]])
+    assert np.array_equal(kept.reference, res.reference[idx])
+    with pytest.raises(ValueError, match="record_every"):
+        sim.simulate(robot, **kw, record_every=0)
+
+
+def test_memory_of_a_long_run_is_bounded_by_what_it_keeps(tmp_path):
+    """A 200 s run at 1 kHz that keeps every 1000th state needs about the memory of a 20 s
+    one: the expression graph, the library and its work arrays are those of one chunk
+    (before chunking, 200 s took 8.4 GB to build its graph)."""
+    import subprocess
+    import sys
+    import textwrap
+
+    code = textwrap.dedent("""
+        import resource, sys
+        import numpy as np
+        from symse3 import casteljau, sim
+        from symse3.robot import mobile_manipulator
+        r = mobile_manipulator()
+        p = sim.paper_reference(r)
+        rest = casteljau.cubic(p.pose(0.0), np.zeros(6), p.pose(p.T), np.zeros(6),
+                               "double_geodesic", 6.0)
+        res = sim.simulate(r, rest, q0=sim.PAPER_Q0, duration=float(sys.argv[1]),
+                           record_every=1000)
+        assert res.pose_error_translation[-1] < 1e-4
+        print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)  # KB
+    """)
+    peak = {}
+    for seconds in (20, 200):
+        proc = subprocess.run([sys.executable, "-c", code, str(seconds)], capture_output=True,
+                              text=True, timeout=600)
+        assert proc.returncode == 0, proc.stderr
+        peak[seconds] = int(proc.stdout.split()[-1]) / 1024  # MB
+    assert peak[200] < peak[20] + 100, peak
