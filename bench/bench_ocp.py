@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
+import sys
 import time
 
 import casadi as ca
@@ -33,6 +34,8 @@ import numpy as np
 
 from symse3 import metric, se3
 from symse3.ocp import solve_spline, spline, study
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # bench/_crocoddyl.py
 
 N = 64
 
@@ -222,8 +225,9 @@ def fast_paths(quick: bool) -> None:
 
     rp = RobotPlanner(robot, N=60)
     rp.solve(sim.PAPER_Q0, gf, 6.0, Xf=Xf)
-    rows = _rounds({"own": own, "fast": lambda g: rp.solve(sim.PAPER_Q0, g, 6.0, Xf=Xf)},
-                   moves[1:])
+    variants = {"own": own, "fast": lambda g: rp.solve(sim.PAPER_Q0, g, 6.0, Xf=Xf)}
+    peers, cold_peers = _crocoddyl_variants(robot, gf, Xf)
+    rows = _rounds(variants | peers, moves[1:])
     err = max(abs(f.J - o.J) / o.J for (_, f), (_, o) in zip(rows["fast"], rows["own"],
                                                               strict=True))
     t_own = statistics.median(t for t, _ in rows["own"])
@@ -240,6 +244,59 @@ def fast_paths(quick: bool) -> None:
     print(f"RobotPlanner vs IPOPT: largest relative difference in J {err:.1e}; solvers used "
           f"{sorted(solvers)}; target IPOPT / RobotPlanner = {_ratio(rows, 'own', 'fast'):.1f} "
           f"(median of the per-round ratios, >= 5)")
+    _print_crocoddyl(rows, peers, cold_peers, t_cold)
+
+
+def _crocoddyl_variants(robot, gf, Xf):
+    """Crocoddyl's FDDP and BoxFDDP (Euler and RK4) on the same task, warm-started from their
+    previous solution, as ``_rounds`` variants; and their cold first solves. Empty when
+    Crocoddyl is not there or is a mismatched build (bench/_crocoddyl.py says how to install
+    it)."""
+    import _crocoddyl
+
+    from symse3 import sim
+
+    why = _crocoddyl.problem_check(robot)
+    if why is not None:
+        print(f"\nCrocoddyl: skipped, {why}")
+        return {}, {}
+    variants, cold = {}, {}
+    for name, integrator, box in (("FDDP, Euler", "euler", False),
+                                  ("BoxFDDP, Euler", "euler", True),
+                                  ("FDDP, RK4", "rk4", False), ("BoxFDDP, RK4", "rk4", True)):
+        t0 = time.perf_counter()
+        peer = _crocoddyl.Crocoddyl(robot, 60, 6.0, integrator, box)
+        first = peer.solve(sim.PAPER_Q0, np.zeros(robot.nq), gf, Xf)
+        cold[name] = (time.perf_counter() - t0, first)
+        variants[name] = (lambda p: lambda g: p.solve(sim.PAPER_Q0, np.zeros(robot.nq), g,
+                                                      Xf))(peer)
+    return variants, cold
+
+
+def _print_crocoddyl(rows, peers, cold, t_cold):
+    """The peers' rows beside RobotPlanner's (medians of the per-round ratios: their time over
+    RobotPlanner's, above 1 means RobotPlanner is faster)."""
+    if not peers:
+        return
+    import crocoddyl
+    import pinocchio as pin
+
+    print(f"\nCrocoddyl {crocoddyl.__version__} (pinocchio {pin.__version__}) on the same task, "
+          "interleaved with the rows above: tracking cost, goal as terminal penalties, torque "
+          "box only at the nodes (BoxFDDP); ratio = its time / RobotPlanner's")
+    print(f"{'solver':<28s} {'cold [s]':>9s} {'its':>5s} {'warm [s]':>9s} {'its':>5s} "
+          f"{'ratio':>7s} {'goal miss [m]':>14s}")
+    fast = statistics.median(t for t, _ in rows["fast"])
+    print(f"{'RobotPlanner (ours)':<28s} {t_cold:9.3f} {'IPOPT':>5s} {fast:9.4f} "
+          f"{statistics.median(m.stats['iterations'] for _, m in rows['fast']):5.0f} "
+          f"{1.0:7.2f} {'0 (hard)':>14s}")
+    for name in peers:
+        t, first = cold[name]
+        warm = statistics.median(s for s, _ in rows[name])
+        its = statistics.median(r["iterations"] for _, r in rows[name])
+        miss = max(r["goal_distance"] for _, r in rows[name])
+        print(f"{name:<28s} {t:9.3f} {first['iterations']:5d} {warm:9.4f} {its:5.0f} "
+              f"{_ratio(rows, name, 'fast'):7.2f} {miss:14.1e}")
 
 
 def main():
