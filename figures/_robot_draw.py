@@ -15,7 +15,7 @@ from pathlib import Path
 import casadi as ca
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.animation import FuncAnimation, PillowWriter
+from PIL import Image
 
 from symse3 import casteljau, ik, se3, so3
 from symse3.figures._style import equal_3d, save, triad
@@ -275,7 +275,9 @@ def nominal_figure(structure: str, out: Path, stem: str, title: str,
 
 def animate(structure: str, out: Path, stem: str, frames: int = 40, quick: bool = False,
             dpi: int = 80) -> Path:
-    """A GIF of the nominal motion (matplotlib PillowWriter), ``frames`` frames."""
+    """A GIF of the nominal motion, ``frames`` frames at 8 per second, each drawn once (a
+    FuncAnimation saved through PillowWriter draws every frame three times: 12 s of the 15 s
+    of Figure 7's step)."""
     robot = mobile_manipulator()
     res = nominal_motion(structure, quick)
     idx = _snapshot_indices(len(res.times), frames)
@@ -299,10 +301,15 @@ def animate(structure: str, out: Path, stem: str, frames: int = 40, quick: bool 
         ax.set_title(f"Figure 7 motion ({LABELS[structure]}), t = {res.times[k]:.2f} s",
                      fontsize=9)
 
-    anim = FuncAnimation(fig, draw, frames=len(idx))
-    path = out / f"{stem}.gif"
-    anim.save(path, writer=PillowWriter(fps=8), dpi=dpi)
+    fig.set_dpi(dpi)
+    images = []
+    for j in range(len(idx)):
+        draw(j)
+        fig.canvas.draw()
+        images.append(Image.fromarray(np.array(fig.canvas.buffer_rgba())))  # a copy
     plt.close(fig)
+    path = out / f"{stem}.gif"
+    images[0].save(path, save_all=True, append_images=images[1:], duration=125, loop=0)
     return path
 
 
