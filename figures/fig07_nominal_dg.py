@@ -31,8 +31,9 @@ FIGURES = {
         "(dashed); (c) base y and yaw for both metrics; (d) the condition number with the "
         "objective (solid) stays below its value without it (dotted), which peaks mid-motion."),
     "fig07_nominal_dg.gif": (
-        "The same motion as an animation (robot, end-effector path and base path), one frame per "
-        "0.25 s."),
+        "The same motion as an animation: the robot, the end-effector reference and the base "
+        "path so far, 40 frames over the 6 s played at 8 per second. Look for the base and the "
+        "arm sharing the motion while the end effector stays on the straight reference."),
 }
 
 

@@ -23,9 +23,6 @@ FIGURES = {
         "the end-effector path is now curved (the screw geodesics couple the rotation into the "
         "translation); (b) the two structures' base paths (this one solid, Figure 7's dashed) and "
         "their largest distance; (d) the condition number, lower with the objective."),
-    "fig08_nominal_ad.gif": (
-        "The same motion as an animation (robot, end-effector path and base path), one frame per "
-        "0.25 s."),
 }
 
 
