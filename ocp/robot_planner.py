@@ -70,6 +70,7 @@ class RobotPlanner:
         q0, dq0, gf, Xf, T, eps = _robot._check_inputs(self.robot, q0, gf, T, Xf, dq0,
                                                        self.regularization)
         _robot.check_start(self.robot, q0, dq0, self.limits)  # as a fresh planner (IPOPT) does
+        _robot.check_reach(self.robot, gf, self.limits)
         with self._lock:
             if self._last is not None:
                 motion = self._interior(q0, dq0, gf, Xf, T)

@@ -53,7 +53,9 @@ _IPOPT = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt
 
 class SolveError(RuntimeError):
     """IPOPT did not converge. ``status`` is IPOPT's return status, ``iterations`` its count and
-    ``iterate`` the last iterate (a :class:`SplineResult` whose cost is that of the iterate)."""
+    ``iterate`` the last iterate (a :class:`SplineResult` whose cost is that of the iterate, or
+    the robot OCP's ``RobotMotion``; None for a task refused before solving, such as a goal
+    beyond the robot's reach, status ``"Unreachable_Goal"``)."""
 
     def __init__(self, message: str, status: str, iterations: int, iterate: SplineResult):
         super().__init__(message)

@@ -16,6 +16,7 @@ import pytest
 
 from symse3 import control, se3, sim
 from symse3.ocp import RobotPlanner, SolveError, interior, solve_robot_motion, solve_spline
+from symse3.ocp import robot as ocp_robot
 from symse3.robot import mobile_manipulator
 
 Q0, T = sim.PAPER_Q0, 6.0
@@ -192,12 +193,30 @@ def test_a_non_finite_iterate_is_never_reported_as_converged(planner, task, monk
 
 
 def test_infeasible_task_raises_solve_error(robot):
-    """The base cannot leave its 10 m square: a goal 14 m away is out of reach."""
-    far = robot.fk(Q0) @ se3.exp([0, 0, 0, 14.0, 0, 0])
+    """3 m in 0.3 s is beyond the velocity limits: IPOPT does not converge, and the SolveError
+    carries its last iterate."""
+    fast = robot.fk(Q0) @ se3.exp([0, 0, 0, 3.0, 0, 0])
     with pytest.raises(SolveError) as err:
-        solve_robot_motion(robot, Q0, far, 4.0, N=20, options={"ipopt.max_iter": 100})
+        solve_robot_motion(robot, Q0, fast, 0.3, N=20, options={"ipopt.max_iter": 100})
     assert err.value.status != "Solve_Succeeded"
     assert err.value.iterate.q.shape == (21, robot.nq)
+
+
+def test_a_goal_beyond_the_reach_is_refused_before_solving(robot, planner, task):
+    """The base cannot leave its square (x, y within +-10 m) and the chain above it is 2.3 m
+    long: a goal 14 m away (11.6 m below the floor) is refused at once with a SolveError that
+    says by how much it is out of reach (IPOPT took 318 iterations and 3.6 s to report it
+    infeasible), on the planner's warm path as on a fresh solve; never a reachable goal: the
+    tip at 2,000 random configurations within the limits is inside the bound."""
+    far = robot.fk(Q0) @ se3.exp([0, 0, 0, 14.0, 0, 0])
+    for solve in (lambda: solve_robot_motion(robot, Q0, far, 4.0, N=20),
+                  lambda: planner.solve(Q0, far, T, Xf=task[1])):
+        with pytest.raises(SolveError, match=r"11\.6 m from every place its base") as err:
+            solve()
+        assert err.value.status == "Unreachable_Goal" and err.value.iterate is None
+    c, U, lo, hi, r = ocp_robot.reach(robot)
+    tips = robot.fk(robot.random_configurations(2000, np.random.default_rng(3)))[:, :3, 3]
+    assert max(ocp_robot._distance_to_zonotope(p, c, U, lo, hi) for p in tips) <= r
 
 
 def test_bad_input(robot, task):
