@@ -90,6 +90,7 @@ nav:
       - symse3.control: api/control.md
       - symse3.sim: api/sim.md
       - symse3.sim_step: api/sim_step.md
+      - symse3.sim_run: api/sim_run.md
       - symse3.limits: api/limits.md
       - symse3.sim_mujoco: api/sim_mujoco.md
       - symse3.codegen: api/codegen.md

@@ -22,6 +22,7 @@ from symse3._dual import check_real
 from symse3.ocp import robot as _robot
 from symse3.ocp._robot_model import RobotModel
 from symse3.ocp.interior import InteriorPoint
+from symse3.ocp.reach import check_reach
 from symse3.ocp.spline import _as_metric, _check_N
 
 __all__ = ["RobotPlanner"]
@@ -70,7 +71,7 @@ class RobotPlanner:
         q0, dq0, gf, Xf, T, eps = _robot._check_inputs(self.robot, q0, gf, T, Xf, dq0,
                                                        self.regularization)
         _robot.check_start(self.robot, q0, dq0, self.limits)  # as a fresh planner (IPOPT) does
-        _robot.check_reach(self.robot, gf, self.limits)
+        check_reach(self.robot, gf, self.limits)
         with self._lock:
             if self._last is not None:
                 motion = self._interior(q0, dq0, gf, Xf, T)

@@ -16,7 +16,7 @@ import pytest
 
 from symse3 import control, se3, sim
 from symse3.ocp import RobotPlanner, SolveError, interior, solve_robot_motion, solve_spline
-from symse3.ocp import robot as ocp_robot
+from symse3.ocp import reach as ocp_reach
 from symse3.robot import mobile_manipulator
 
 Q0, T = sim.PAPER_Q0, 6.0
@@ -214,9 +214,9 @@ def test_a_goal_beyond_the_reach_is_refused_before_solving(robot, planner, task)
         with pytest.raises(SolveError, match=r"11\.6 m from every place its base") as err:
             solve()
         assert err.value.status == "Unreachable_Goal" and err.value.iterate is None
-    c, U, lo, hi, r = ocp_robot.reach(robot)
+    c, U, lo, hi, r = ocp_reach.reach(robot)
     tips = robot.fk(robot.random_configurations(2000, np.random.default_rng(3)))[:, :3, 3]
-    assert max(ocp_robot._distance_to_zonotope(p, c, U, lo, hi) for p in tips) <= r
+    assert max(ocp_reach.distance_to_zonotope(p, c, U, lo, hi) for p in tips) <= r
 
 
 def test_bad_input(robot, task):
