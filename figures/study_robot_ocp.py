@@ -85,7 +85,8 @@ CLAIMS = [
             "ours (the paper's pipeline has no limits, Section 1)",
             key=f"{STEM}: ocp: largest {k} excess", at_most=1e-6) for k in _UNITS],
     Claim("the De Casteljau + IK pipeline leaves the joint ranges on some tasks",
-          "on the paper's own motion wrist joint 5 reaches its limit (ours)",
+          "ours: nothing in the paper's IK keeps the joints in range (on the paper's own "
+          "motion it happens to stay inside)",
           key=f"{STEM}: double_geodesic: share beyond the position limit", at_least=0.05,
           quick=False),
     Claim("the robot OCP solves (nearly) every task", "ours",
