@@ -23,19 +23,30 @@ PACKAGES = {"Python": None, "symse3": "symse3", "CasADi": "casadi", "Pinocchio":
 _REPO = Path(__file__).resolve().parent.parent
 
 
+def _git(*args) -> subprocess.CompletedProcess:
+    return subprocess.run(["git", "-C", str(_REPO), *args], capture_output=True, text=True,
+                          timeout=10)
+
+
 def _commit() -> str:
-    """The commit of a clone (with "+ local changes" when the tree differs from it)."""
+    """The commit of the clone symse3 runs from (with "+ local changes" when its tree differs
+    from it); not that of another repository an installed symse3 happens to sit in."""
     try:
-        head = subprocess.run(["git", "-C", str(_REPO), "rev-parse", "--short=12", "HEAD"],
-                              capture_output=True, text=True, timeout=10)
-        dirty = subprocess.run(["git", "-C", str(_REPO), "status", "--porcelain",
-                                "--untracked-files=no"], capture_output=True, text=True,
-                               timeout=10)
+        top = _git("rev-parse", "--show-toplevel")
+        if top.returncode != 0 or Path(top.stdout.strip()).resolve() != _REPO:
+            return f"none (symse3 {_version()} not run from a git clone)"
+        head = _git("rev-parse", "--short=12", "HEAD")
+        dirty = _git("status", "--porcelain", "--untracked-files=no")
     except (OSError, subprocess.SubprocessError):
         return "unknown (no git)"
-    if head.returncode != 0:
-        return "unknown (not a git clone)"
     return head.stdout.strip() + (" + local changes" if dirty.stdout.strip() else "")
+
+
+def _version() -> str:
+    try:
+        return metadata.version("symse3")
+    except metadata.PackageNotFoundError:
+        return "(unknown version)"
 
 
 def _cpu() -> str:
