@@ -87,7 +87,7 @@ def _reproduce(args) -> int:
     total = time.perf_counter() - start
     written = report.write(sections, out, total, quick=args.quick,
                            conditions=conditions.ended())
-    for s in sections:  # also with --quiet: the report lacks these steps
+    for s in sections:  # also with --quiet: the steps that did not run, and why
         if s.status != "done":
             print(f"symse3: {s.status} {s.name}: {s.reason}", file=sys.stderr)
     if not args.quiet:
