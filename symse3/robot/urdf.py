@@ -11,6 +11,7 @@ root link it hangs from): ``tree.py`` puts the same three joints in its place as
 
 from __future__ import annotations
 
+import warnings
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,6 +26,9 @@ _FLOATING = ("a floating base is not in the scope of symse3 (its controllers are
              "fixed at their root or on a holonomic planar base): use base='planar' for a "
              "mobile base on the floor, or remove the floating joint to fix the robot at {child!r}")
 
+
+#: the bound written for a joint without position limits (Pinocchio's and symse3's "none")
+_DBL_MAX = float(np.finfo(float).max)
 
 @dataclass(frozen=True)
 class UrdfJoint:
@@ -134,21 +138,47 @@ def _without_planar_root(robot, joint: UrdfJoint) -> str:
     return ET.tostring(robot, encoding="unicode")
 
 
+def _limits_as_meant(robot) -> None:
+    """A revolute or prismatic joint whose ``<limit>`` has no lower or upper bound, or equal or
+    inverted ones (Bullet's lower="1" upper="-1" for "none"), is unlimited: its bounds become
+    +-DBL_MAX, which Pinocchio and symse3 read as none; a UserWarning names the joint. (The
+    URDF's default, lower = upper = 0, would otherwise be a zero range: a joint pinned by its
+    own stops.)"""
+    for elem in robot.findall("joint"):
+        limit = elem.find("limit")
+        if elem.get("type") not in ("revolute", "prismatic") or limit is None:
+            continue
+        try:
+            lo, hi = float(limit.get("lower", "nan")), float(limit.get("upper", "nan"))
+        except ValueError:
+            lo = hi = float("nan")
+        if lo < hi:
+            continue
+        warnings.warn(f"URDF joint {elem.get('name')!r}: position limits lower="
+                      f"{limit.get('lower')!r}, upper={limit.get('upper')!r} (absent, equal or "
+                      "inverted) read as no limit", UserWarning, stacklevel=4)
+        limit.set("lower", repr(-_DBL_MAX))
+        limit.set("upper", repr(_DBL_MAX))
+
+
 def read(path) -> UrdfTree:
     """The tree of the URDF file at ``path``; ValueError (naming the way out) for a file that
     symse3 cannot model: not found, not XML, a loop, several roots, an unsupported or floating
-    joint, a planar joint that is not the root's, or a mimic joint of a non-moving joint."""
+    joint, a planar joint that is not the root's, or a mimic joint of a non-moving joint.
+    Whitespace before the XML declaration is accepted; limits are read as meant
+    (``_limits_as_meant``)."""
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"URDF file not found: {path}")
     try:
-        robot = ET.parse(path).getroot()
+        robot = ET.fromstring(path.read_bytes().lstrip())
     except ET.ParseError as err:
         raise ValueError(f"could not parse URDF {path}: {err}") from err
     if robot.tag != "robot":
         raise ValueError(f"{path}: not a URDF (the root element is <{robot.tag}>, not <robot>)")
     if not robot.get("name"):
         robot.set("name", path.stem)  # Pinocchio's parser requires one
+    _limits_as_meant(robot)
     links = [e.get("name") for e in robot.findall("link")]
     joints = {}
     for elem in robot.findall("joint"):
