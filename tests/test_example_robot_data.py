@@ -155,3 +155,48 @@ def test_a_step_that_needs_a_missing_package_is_skipped(monkeypatch, tmp_path, c
             in capsys.readouterr().err)
     assert "| fig_panda_mobile_base | skipped | needs the optional package" in (
         tmp_path / "report.md").read_text()
+
+
+@needs_erd
+def test_to_mjcf_exports_what_mujoco_compiles_or_names_what_it_cannot():
+    """Every robot of example-robot-data that loads: to_mjcf either writes a model MuJoCo
+    compiles, with our M, bias and qacc (1e-9 relative, 3 random states), or raises a
+    ValueError naming the joint whose body MuJoCo would refuse; never a model MuJoCo refuses."""
+    import mujoco
+
+    from symse3.robot import to_mjcf
+
+    table, rng = {}, np.random.default_rng(7)
+    for rel in example_robots.urdfs():
+        path = example_robots.urdf(rel)
+        try:
+            tip = deepest_tip(_xml(path))
+            robot = Robot.from_urdf(path, tip) if tip is not None else None
+        except ValueError:
+            continue
+        if robot is None:
+            continue
+        try:
+            text = to_mjcf(robot, limits=False)
+        except ValueError as err:
+            assert str(err).split(":")[0] in {j.name for j in robot.chain.joints} | {
+                robot.tip_frame}, (rel, err)
+            table[rel] = f"refused: {err}"
+            continue
+        model = mujoco.MjModel.from_xml_string(text)  # a refusal here fails the test
+        data = mujoco.MjData(model)
+        for q in robot.random_configurations(3, rng):
+            dq, tau = rng.normal(size=robot.nq), rng.normal(size=robot.nq)
+            data.qpos[:], data.qvel[:], data.ctrl[:] = q, dq, tau
+            mujoco.mj_forward(model, data)
+            M = np.zeros((robot.nq, robot.nq))
+            mujoco.mj_fullM(model, data, M)
+            for ours, theirs in ((robot.mass_matrix(q), M), (robot.bias(q, dq), data.qfrc_bias),
+                                 (robot.forward_dynamics(q, dq, tau), data.qacc)):
+                assert np.abs(ours - theirs).max() <= 1e-9 * (1 + np.abs(ours).max()), rel
+        table[rel] = "exported"
+    exported = sum(v == "exported" for v in table.values())
+    print(f"\nto_mjcf on example-robot-data: {exported} exported of {len(table)}")
+    for rel, verdict in table.items():
+        print(f"  {rel}: {verdict}")
+    assert exported >= 0.5 * len(table), table

@@ -156,3 +156,23 @@ def test_mujoco_model_of_a_run_has_the_lag_and_the_limits(robot):
     np.testing.assert_allclose(m.jnt_solref[:, 0], limits.STOP_TIME_CONSTANT)
     with pytest.raises(ValueError, match="actuator_lag"):
         to_mjcf(robot, actuator_lag=[-1.0] * 9)
+
+
+def test_a_principal_moment_below_mujocos_smallest_is_refused_by_name(tmp_path):
+    """A link whose smallest principal moment is 2.2e-18 (positive, but below MuJoCo's
+    mjMINVAL of 1e-15) passed a `> 0` check and then failed in MuJoCo: it is refused by
+    to_mjcf, naming the joint; at 1e-6 it exports and MuJoCo compiles it."""
+    def urdf(ixx):
+        link = ('<link name="{n}"><inertial><mass value="1"/><inertia ixx="{ixx}" ixy="0" '
+                'ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>')
+        return ('<robot name="thin">' + link.format(n="root", ixx=0.01)
+                + link.format(n="rod", ixx=ixx) + '<joint name="hinge" type="revolute">'
+                '<parent link="root"/><child link="rod"/><axis xyz="0 0 1"/>'
+                '<limit lower="-1" upper="1" effort="5" velocity="1"/></joint></robot>')
+
+    path = tmp_path / "thin.urdf"
+    path.write_text(urdf(2.2e-18))
+    with pytest.raises(ValueError, match="hinge: .*below MuJoCo's 1e-15"):
+        to_mjcf(Robot.from_urdf(path, "rod"))
+    path.write_text(urdf(1e-6))
+    mujoco.MjModel.from_xml_string(to_mjcf(Robot.from_urdf(path, "rod")))

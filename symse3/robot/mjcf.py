@@ -47,10 +47,15 @@ def _frame(g: np.ndarray) -> str:
 
 
 
+#: MuJoCo's mjMINVAL: the smallest mass and principal moment it accepts on a moving body
+MJ_MINVAL = 1e-15
+
+
 def _defect(m, eig) -> str:
-    if m <= 0:
+    if m <= MJ_MINVAL:
         return "no mass"
-    return "singular" if eig.min() <= 0 else "violates the triangle inequality"
+    return (f"a principal moment below MuJoCo's {MJ_MINVAL:g}" if eig.min() <= MJ_MINVAL
+            else "violates the triangle inequality")
 
 
 def _inertial(joint) -> str:
@@ -61,7 +66,7 @@ def _inertial(joint) -> str:
     eig = np.linalg.eigvalsh(I_com)
     tol = 1e-12 * max(1.0, eig.max())
     tri = eig.sum() - 2 * eig.max()  # a + b - c for the largest principal moment c
-    if m <= 0 or eig.min() <= 0 or tri < -tol:
+    if m <= MJ_MINVAL or eig.min() <= MJ_MINVAL or tri < -tol:
         raise ValueError(
             f"{joint.name}: MuJoCo needs a rigid body's mass and inertia on every moving body; "
             f"this one has mass {m} and principal moments {eig.round(12).tolist()} "
