@@ -34,6 +34,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from symse3._checks import all_finite
 from symse3.ocp import _stages, riccati
 
 _TAU = 0.995
@@ -172,7 +173,7 @@ _OUTPUTS = ("residuals", "cost", "cs", "ct", "X_next", "U_next", "lam_next", "nu
 
 
 def _all_finite(*arrays) -> bool:
-    return all(np.isfinite(np.asarray(a)).all() for a in arrays)
+    return all(all_finite(np.asarray(a)) for a in arrays)
 
 
 def _bounds(lo, hi):

@@ -7,6 +7,7 @@ the versions of the packages that compute the numbers.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import platform
@@ -50,12 +51,10 @@ def _version() -> str:
 
 
 def _cpu() -> str:
-    try:
+    with contextlib.suppress(OSError):  # Linux only
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             if line.startswith("model name"):
                 return line.partition(":")[2].strip()
-    except OSError:
-        pass
     return platform.processor() or platform.machine()
 
 

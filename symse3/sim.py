@@ -420,9 +420,7 @@ def simulate(robot=None, reference=None, controller: str = "workspace-dynamic", 
         refs = columns(0, steps)
         X, Y, E, wall = sim_mujoco.run(robot, controller, weighting, x0, refs, p, steps,
                                        plant_limits, compiled, posture)
-        if not (np.all(np.isfinite(X)) and np.all(np.isfinite(Y)) and np.all(np.isfinite(E))):
-            raise ValueError("simulate: the simulation diverged (non-finite state); reduce dt "
-                             "or the gains")
+        sim_run.check_finite(X, Y, E)
         kept = sim_run.recorded(steps, record_every)
         X, Y, E, at_states = X[:, kept], Y[:, kept[kept < steps]], E[:, kept], refs[:, kept]
     else:

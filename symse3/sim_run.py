@@ -20,13 +20,21 @@ import time
 
 import numpy as np
 
+from symse3._checks import all_finite
 from symse3.sim_step import compiled_run, run_function
 
-__all__ = ["CHUNK", "run", "recorded"]
+__all__ = ["CHUNK", "run", "recorded", "check_finite"]
 
 #: Steps per generated run: its expression graph, library and work arrays are those of CHUNK
 #: steps whatever the duration (the graph of a 200,000-step mapaccum took 8 GB to build).
 CHUNK = 500
+
+
+def check_finite(X, Y, E) -> None:
+    """ValueError unless the states, step outputs and observations of a run are finite."""
+    if not (all_finite(X) and all_finite(Y) and all_finite(E)):
+        raise ValueError("simulate: the simulation diverged (non-finite state); reduce dt or "
+                         "the gains")
 
 
 def recorded(steps: int, every: int) -> np.ndarray:
@@ -62,10 +70,7 @@ def run(robot, controller: str, weighting: str, hold: str, posture: str, compile
         wall += time.perf_counter() - t0
         X, Y, E = np.asarray(X), np.asarray(Y), np.asarray(E)
         m = k1 - k0
-        if not (np.isfinite(X[:, :m + 1]).all() and np.isfinite(Y[:, :m]).all()
-                and np.isfinite(E[:, :m + 1]).all()):
-            raise ValueError("simulate: the simulation diverged (non-finite state); reduce dt or "
-                             "the gains")
+        check_finite(X[:, :m + 1], Y[:, :m], E[:, :m + 1])
         if out is None:  # the kept result, allocated once: no copies of a long run
             out = [np.empty((a.shape[0], n)) for a, n in
                    ((X, len(keep)), (Y, len(kept_steps)), (E, len(keep)), (table, len(keep)))]
