@@ -430,12 +430,12 @@ def simulate(robot=None, reference=None, controller: str = "workspace-dynamic", 
     lay = state_layout(n)
     q, dqs = X[lay["q"][0]].T, X[lay["dq"][0]].T
     drift = X[lay["drift"][0]].T
-    ee = np.array(robot.function("fk").map(len(kept))(q.T)).reshape(4, len(kept), 4)
+    ee = robot.fk(q)  # one map of fk over the kept states (cached per batch size)
     limit_time, excursion = _limit_statistics(robot, q, dt * record_every)
     return SimResult(
         times=times[kept], q=q, dq=dqs, q_measured=q + drift, tau=Y[:n].T, tau_applied=Y[n:2 * n].T,
         f_ff=Y[2 * n:2 * n + 6].T, f_pd=Y[2 * n + 6:2 * n + 12].T, pose_error_angle=E[0],
-        pose_error_translation=E[1], phi=E[2], ee=ee.transpose(1, 0, 2),
+        pose_error_translation=E[1], phi=E[2], ee=ee,
         reference=at_states[:16].T.reshape(-1, 4, 4).transpose(0, 2, 1), drift=drift,
         wall_time=wall, controller=controller, dt=dt, params=p, tau_unclipped=Y[2 * n + 12:].T,
         limit_time=limit_time, limit_excursion=excursion, plant=plant, limits=plant_limits,
