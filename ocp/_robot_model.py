@@ -24,6 +24,7 @@ import numpy as np
 from symse3 import _numeric, codegen, se3
 from symse3 import metric as _metric
 from symse3.ocp import _stages
+from symse3.ocp._kernels import kernel
 from symse3.ocp.spline import _pose12
 from symse3.ocp.trajectory import polynomial
 
@@ -165,15 +166,16 @@ class RobotModel(_stages.Model):
     """The stage blocks of the robot motion problem; stage parameters (h, eps), terminal
     parameters (gf column-major R then p, Xf). ``compiled``: call the per-point functions as
     loaded generated C (for CasADi's virtual machine), else as SX functions (for a function
-    generated to C as a whole)."""
+    generated to C as a whole); ``points``: those functions (default
+    :func:`point_functions`)."""
 
     def __init__(self, robot, N: int, metric: _metric.Metric, limits: bool,
-                 compiled: bool = True):
+                 compiled: bool = True, points: dict | None = None):
         self.robot, self.limits, self.compiled = robot, limits, compiled
         self.layout = layout(robot, N, limits)
         self.M = np.asarray(metric.M, dtype=float).ravel(order="F")
         self.Minv = np.linalg.inv(metric.M).ravel(order="F")
-        self.points = point_functions(robot, compiled)
+        self.points = point_functions(robot, compiled) if points is None else points
         L = self.layout
         self._terminal, self._terminal_h = _stages.terminal_blocks(
             _terminal_function(robot, limits), L.nx, L.npt, L.nt)
@@ -224,7 +226,7 @@ class RobotModel(_stages.Model):
                             strict=True))
         N, n = self.layout.N, self.robot.nq
         h, eps = p[0, :], p[1, :]
-        f, f_xu, b, b_xu = _linear_functions(n, self.limits).map(N)(x, u, h)
+        f, f_xu, b, b_xu = kernel(_linear_functions(n, self.limits)).map(N)(x, u, h)
         cost = self.points["cost"].map(N)
         l, l_xu = 0, 0
         for s, w in self._quadrature(h):

@@ -34,8 +34,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from symse3._checks import all_finite
-from symse3.ocp import _stages, riccati
+from symse3.ocp import _kernels, _stages, riccati
+from symse3.ocp._kernels import kernel
 
 _TAU = 0.995
 #: The packed duals, in their row order in ``Ds``, ``Dt`` (the bounds ``Bs``, ``Bt``: lo, hi,
@@ -48,8 +48,8 @@ _DELTAS = (0.0, *(10.0 ** k for k in range(-8, -1)))
 class InteriorPoint:
     """The interior-point iteration for one stage model (module docstring).
 
-    ``model``: built for code generation (its per-point functions SX, so the iteration is
-    generated as a whole); ``n_eq``: the first n_eq terminal rows are equalities (via the Riccati
+    ``model``: the stage model, or ``compiled -> model`` (:func:`symse3.ocp._kernels.build`);
+    ``n_eq``: the first n_eq terminal rows are equalities (via the Riccati
     recursion), the rest inequalities; ``stage_bounds``, ``terminal_bounds``: indices of x_k
     (x_N) components with bounds; ``free``: 1 for the components of x_0 that may move.
     ``rho``: the augmented term of the terminal equalities (:mod:`symse3.ocp.riccati`).
@@ -57,13 +57,17 @@ class InteriorPoint:
 
     def __init__(self, model: _stages.Model, n_eq: int, stage_bounds, terminal_bounds, free,
                  name: str, rho: float = 1e2):
-        L = self.layout = model.layout
+        sketch = model(False) if callable(model) else model
+        L = self.layout = sketch.layout
         self.n_eq, self.rho, self.free = n_eq, rho, np.asarray(free, dtype=float)
         self.sb, self.tb = np.asarray(stage_bounds, int), np.asarray(terminal_bounds, int)
         self.m_s = L.ng + len(self.sb)                  # inequality rows per stage
         self.m_t = L.nt - n_eq + len(self.tb)           # terminal inequality rows
-        self._iterate = riccati.compiled([_iteration(model, n_eq, self.sb, self.tb)],
-                                         f"{name}_ip_{L.N}")[0]
+        # compiled per problem shape, not per N: the horizon loop runs in CasADi's VM
+        iteration = _kernels.build(lambda compiled: _iteration(
+            model(True) if compiled and callable(model) else sketch, n_eq, self.sb, self.tb),
+            f"{name}_ip")
+        self._iterate, self._iterate_dm = _kernels.numpy_function(iteration), iteration.call
 
     # -- duals ------------------------------------------------------------------------------
 
@@ -135,45 +139,52 @@ class InteriorPoint:
                                mu_warm)
         Bs, Bt = _pack_bounds(bounds)
         Ds, Dt = _pack_duals(duals, Bs, Bt, self.m_s, self.m_t)
-        lam, nu = duals["lam"], duals["nu"]
+        # the iterate stays in CasADi's matrices between calls: numpy <-> DM conversions cost
+        # more than an iteration's arithmetic on the large ones
+        point = [ca.DM(a) for a in (X, U, duals["lam"], duals["nu"], Ds, Dt)]
+        fixed = [ca.DM(a) for a in (P, pt, Bs, Bt, self.free)] + [ca.DM(self.rho)]
         mu_min = tol_complementarity / 10
-        it, converged, res, mu, cost = 0, False, {}, np.nan, np.nan
-        finite = _all_finite(X, U, lam, nu, Ds, Dt)
+        it, converged, res, mu, cost, finite, start = 0, False, {}, np.nan, np.nan, True, 0
         for it in range(max_iter + 1):
-            if not finite:
+            out, start = self._regularised(point, fixed, start, mu_min)
+            primal, dual, comp, mu_now = out["residuals"].full().ravel()
+            res = {"primal": primal, "dual": dual, "complementarity": comp}
+            cost = float(out["cost"])
+            if log is not None:
+                log.append(res | {"mu": mu_now})
+            finite = bool(np.isfinite(float(out["point_finite"])) and np.isfinite(cost)
+                          and np.isfinite([primal, dual, comp]).all())
+            converged = (finite and primal <= tol and dual <= tol_dual
+                         and comp <= tol_complementarity)
+            if converged or it == max_iter or not finite or not np.isfinite(float(out["finite"])):
                 break
-            for delta in _DELTAS:
-                out = self._call(X, U, P, pt, lam, nu, Ds, Dt, Bs, Bt, delta, mu_min)
-                if delta == 0.0:                   # the residuals at (X, U): the same each try
-                    primal, dual, comp, mu_now = out["residuals"].ravel()
-                    res = {"primal": primal, "dual": dual, "complementarity": comp}
-                    cost = out["cost"].item()
-                    if log is not None:
-                        log.append(res | {"mu": mu_now})
-                    finite = _all_finite(out["residuals"], out["cost"])
-                    converged = (finite and primal <= tol and dual <= tol_dual
-                                 and comp <= tol_complementarity)
-                    if converged or it == max_iter or not finite:
-                        break
-                if np.isfinite(out["finite"].item()):
-                    break
-            if (converged or it == max_iter or not finite
-                    or not np.isfinite(out["finite"].item())):
-                break
-            X, U, lam, nu = out["X_next"], out["U_next"], out["lam_next"], out["nu_next"].ravel()
-            Ds, Dt, mu = out["Ds_next"], out["Dt_next"].ravel(), out["mu"].item()
-            finite = _all_finite(X, U, lam, nu, Ds, Dt)
-        return {"X": X, "U": U, "duals": _unpack_duals(lam, nu, Ds, Dt, self.m_s, self.m_t),
+            point, mu = [out[k] for k in _NEXT], float(out["mu"])
+        X, U, lam, nu, Ds, Dt = (a.full() for a in point)
+        return {"X": X, "U": U, "duals": _unpack_duals(lam, nu.ravel(), Ds, Dt.ravel(), self.m_s,
+                                                         self.m_t),
                 "converged": converged, "iterations": it, "cost": cost, "residuals": res,
                 "mu": mu, "finite": finite}
 
+    def _regularised(self, point, fixed, start: int, mu_min: float):
+        """The iteration at ``point`` with the smallest regularisation of :data:`_DELTAS`, from
+        index ``start - 1`` on (the last one that worked, tried smaller first), whose
+        factorisation succeeds; (outputs, index)."""
+        for i in range(max(start - 1, 0), len(_DELTAS)):
+            out = self._call_dm(point, fixed, _DELTAS[i], mu_min)
+            if np.isfinite(float(out["finite"])) or not np.isfinite(float(out["point_finite"])):
+                return out, i
+        return out, len(_DELTAS) - 1
 
+    def _call_dm(self, point, fixed, delta, mu_min) -> dict:
+        X, U, lam, nu, Ds, Dt = point
+        P, pt, Bs, Bt, free, rho = fixed
+        out = self._iterate_dm([X, U, P, pt, lam, nu, Ds, Dt, Bs, Bt, free, rho, delta, mu_min])
+        return dict(zip(_OUTPUTS, out, strict=True))
+
+
+_NEXT = ("X_next", "U_next", "lam_next", "nu_next", "Ds_next", "Dt_next")
 _OUTPUTS = ("residuals", "cost", "cs", "ct", "X_next", "U_next", "lam_next", "nu_next",
-            "Ds_next", "Dt_next", "mu", "finite")
-
-
-def _all_finite(*arrays) -> bool:
-    return all(all_finite(np.asarray(a)) for a in arrays)
+            "Ds_next", "Dt_next", "mu", "finite", "point_finite")
 
 
 def _bounds(lo, hi):
@@ -350,7 +361,7 @@ def _iteration(model: _stages.Model, n_eq: int, sb, tb) -> ca.Function:
     cN, cN_x = d(T["c"]), d(T["c_x"])
     # the inequality rows and their Jacobians
     cs = ca.vertcat(d(S["c"]), X[list(sb), :N] if len(sb) else ca.MX(0, N))
-    Js = _with_selection(L.ng, nxu, sb).map(N)(d(S["c_xu"]))
+    Js = kernel(_with_selection(L.ng, nxu, sb)).map(N)(d(S["c_xu"]))
     ct = ca.vertcat(cN[n_eq:], X[list(tb), N] if len(tb) else ca.MX(0, 1))
     Jt = ca.vertcat(cN_x[n_eq:, :], _selection(tb, nx))
     groups = [_Group(cs, Ds, Bs, m_s), _Group(ct, Dt, Bt, m_t)]
@@ -363,14 +374,15 @@ def _iteration(model: _stages.Model, n_eq: int, sb, tb) -> ca.Function:
                                      mu_min, residuals[3], sp)
     ap, dx, du, lam_n, nu_n, new = step
     cost = ca.sum2(d(S["l"])) + d(T["l"])
+    point_finite = 0 * _total([X, U, lam, nu, Ds, Dt])
     names_in = ["X", "U", "P", "pt", "lam", "nu", "Ds", "Dt", "Bs", "Bt", "free", "rho", "delta",
                 "mu_min"]
     return ca.Function(
         f"ip_iteration_{nx}_{L.nu}_{N}",
         [X, U, P, pt, lam, nu, Ds, Dt, Bs, Bt, free, rho, delta, mu_min],
         [residuals, cost, cs, ct, X + ap * dx, U + ap * du, lam + ap * (lam_n - lam),
-         nu + ap * (nu_n - nu), d(new[0]), d(new[1]), target, finite], names_in,
-        list(_OUTPUTS))
+         nu + ap * (nu_n - nu), d(new[0]), d(new[1]), target, finite, point_finite],
+        names_in, list(_OUTPUTS))
 
 
 def _residuals(L, groups, base, Js, Jt, lam, nu, zs, zt, free, sp) -> ca.MX:
@@ -379,7 +391,7 @@ def _residuals(L, groups, base, Js, Jt, lam, nu, zs, zt, free, sp) -> ca.MX:
     (x_k, u_k) and in x_N; the largest and the mean s z of the bounded pairs."""
     N, nx = L.N, L.nx
     l_xu, f_xu, gaps, lN_x, C, eq = base
-    stationarity = _stationarity(nx, L.nxu, *sp).map(N)
+    stationarity = kernel(_stationarity(nx, L.nxu, *sp)).map(N)
     stat = stationarity(l_xu, ca.project(f_xu, stationarity.sparsity_in(1)), lam,
                         ca.project(Js, stationarity.sparsity_in(3)), zs)
     stat_x = stat[:nx, :] - ca.horzcat(ca.MX.zeros(nx, 1), lam[:, :N - 1])
@@ -472,14 +484,14 @@ def _step_functions(L: _stages.Layout, n_eq: int, m_s: int, m_t: int, F_sp, J_sp
     Js, Sig_s, gam_s = sym("Js", m_s, nxu * N), sym("Sig_s", m_s, N), sym("gam_s", m_s, N)
     Jt, Sig_t, gam_t = sym("Jt", m_t, L.nx), sym("Sig_t", m_t), sym("gam_t", m_t)
     free, rho, delta = sym("free", L.nx), sym("rho"), sym("delta")
-    barrier = _barrier(nxu, m_s, J_sp)
+    barrier = kernel(_barrier(nxu, m_s, J_sp))
     Jsp = ca.project(Js, barrier.map(N).sparsity_in(2))
     Ht, gt = barrier.map(N)(H, g, Jsp, Sig_s, gam_s, delta)
     HNt, gNt = _barrier(L.nx, m_t)(HN, gN, Jt, Sig_t, gam_t, delta)
     factor = riccati.factor_function(L.nx, L.nu, n_eq, N, F_sp)
     Fsp = ca.project(F, factor.sparsity_in(2))
     out = factor(Ht, gt, Fsp, d, HNt, gNt, C, c, free, rho)
-    apply = _apply(J_sp).map(N)
+    apply = kernel(_apply(J_sp)).map(N)
 
     def changes(dx, du):
         return apply(Jsp, ca.vertcat(dx[:, :N], du)), Jt @ dx[:, N]
@@ -492,7 +504,7 @@ def _step_functions(L: _stages.Layout, n_eq: int, m_s: int, m_t: int, F_sp, J_sp
                         [*out[:4], *changes(out[0], out[1]), *out[4:]],
                         names, [*steps, *riccati.FACTORS])
     factors = [sym(n, factor.sparsity_out(4 + i)) for i, n in enumerate(riccati.FACTORS)]
-    gs = _gradient(nxu, J_sp).map(N)(g, Jsp, gam_s)
+    gs = kernel(_gradient(nxu, J_sp)).map(N)(g, Jsp, gam_s)
     gNs = gN + Jt.T @ gam_t
     resolve = riccati.resolve_function(L.nx, L.nu, n_eq, N, F_sp)
     dx, du, lam, nu = resolve(gs, Fsp, d, gNs, C, c, free, rho, *factors)

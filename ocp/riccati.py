@@ -41,6 +41,7 @@ import casadi as ca
 import numpy as np
 
 from symse3 import _spd, codegen
+from symse3.ocp._kernels import kernel
 
 __all__ = ["factor_function", "resolve_function", "compiled", "FACTORS"]
 
@@ -140,9 +141,9 @@ def _inputs(nx, nu, nt, N, F_sp):
 
 def _finish(nx, nu, nt, N, xi, Xi, xu, Xu, nu_, P, p, G):
     """dx, du and the multipliers from the nu-affine paths (all nodes / stages)."""
-    dx = _affine(nx, nt).map(N + 1)(xi, Xi, nu_)
-    du = _affine(nu, nt).map(N)(xu, Xu, nu_)
-    lam = _gradient(nx, nt).map(N)(P[:, 1:], p[:, 1:], G[:, 1:], dx[:, 1:], nu_)
+    dx = kernel(_affine(nx, nt)).map(N + 1)(xi, Xi, nu_)
+    du = kernel(_affine(nu, nt)).map(N)(xu, Xu, nu_)
+    lam = kernel(_gradient(nx, nt)).map(N)(P[:, 1:], p[:, 1:], G[:, 1:], dx[:, 1:], nu_)
     return dx, du, lam
 
 
@@ -151,7 +152,6 @@ def _columns(N, width):
     return [j for k in range(N - 1, -1, -1) for j in range(k * width, (k + 1) * width)]
 
 
-@functools.cache
 def _factor_function(nx: int, nu: int, nt: int, N: int, F_key: str) -> ca.Function:
     F_sp = ca.Sparsity.deserialize(F_key)
     nxu = nx + nu
@@ -160,7 +160,7 @@ def _factor_function(nx: int, nu: int, nt: int, N: int, F_key: str) -> ca.Functi
     C, c, rho, free = a["C"], a["c"], a["rho"], a["free"]
     back = list(range(N - 1, -1, -1))
     acc0 = ca.vertcat(ca.vec(HN + rho * C.T @ C), a["gN"] + rho * C.T @ c, ca.vec(C.T))
-    accs, K, k, Kn, Qi = _backward_step(nx, nu, nt, F_sp).mapaccum("riccati_backward_pass", N)(
+    accs, K, k, Kn, Qi = kernel(_backward_step(nx, nu, nt, F_sp)).mapaccum("riccati_backward_pass", N)(
         acc0, H[:, _columns(N, nxu)], a["g"][:, back], a["F"][:, _columns(N, nxu)],
         a["d"][:, back])
     # back to stage order: accs[:, i] is the cost-to-go at node N - 1 - i
@@ -170,10 +170,10 @@ def _factor_function(nx: int, nu: int, nt: int, N: int, F_key: str) -> ca.Functi
     P0, p0, G0 = _cost_to_go(nodes[:, 0], nx, nt)
     # the free components of dx_0 minimise V_0, the fixed ones stay 0
     Pm = ca.diag(free) @ P0 @ ca.diag(free) + ca.diag(1 - free)
-    P0i = _cholesky_solve(nx, nx)(Pm, ca.MX.eye(nx))
+    P0i = _cholesky_solve(nx, nx)(Pm, ca.MX.eye(nx))      # once per step: no kernel
     start = -P0i @ ca.diag(free) @ ca.horzcat(p0, G0)
     acc = ca.vertcat(start[:, 0], ca.vec(start[:, 1:]))
-    fwd, xu, Xu = _forward_step(nx, nu, nt, F_sp).mapaccum("riccati_forward_pass", N)(
+    fwd, xu, Xu = kernel(_forward_step(nx, nu, nt, F_sp)).mapaccum("riccati_forward_pass", N)(
         acc, K, k, Kn, a["F"], a["d"])
     paths = ca.horzcat(acc, fwd)                                 # (nx + nx nt, N + 1)
     xi, Xi = paths[:nx, :], paths[nx:, :]
@@ -210,7 +210,6 @@ def _vector_forward(nx: int, nu: int, F_sp: ca.Sparsity) -> ca.Function:
                        [ca.densify(A @ xi + B @ xu + d), ca.densify(xu)])
 
 
-@functools.cache
 def _resolve_function(nx: int, nu: int, nt: int, N: int, F_key: str) -> ca.Function:
     F_sp = ca.Sparsity.deserialize(F_key)
     nxu = nx + nu
@@ -222,13 +221,13 @@ def _resolve_function(nx: int, nu: int, nt: int, N: int, F_key: str) -> ca.Funct
     C, c, rho, free = a["C"], a["c"], a["rho"], a["free"]
     back = list(range(N - 1, -1, -1))
     pN = a["gN"] + rho * C.T @ c
-    ps, ks = _vector_backward(nx, nu, F_sp).mapaccum("riccati_vector_backward_pass", N)(
+    ps, ks = kernel(_vector_backward(nx, nu, F_sp)).mapaccum("riccati_vector_backward_pass", N)(
         pN, a["g"][:, back], a["d"][:, back], a["F"][:, _columns(N, nxu)],
         f["Pn"][:, [b + 1 for b in back]], f["K"][:, back], f["Qi"][:, back])
     p = ca.horzcat(ps[:, back], pN)
     ks = ks[:, back]
     xi0 = -f["P0i"] @ (free * p[:, 0])
-    fwd, xu = _vector_forward(nx, nu, F_sp).mapaccum("riccati_vector_forward_pass", N)(
+    fwd, xu = kernel(_vector_forward(nx, nu, F_sp)).mapaccum("riccati_vector_forward_pass", N)(
         xi0, f["K"], ks, a["F"], a["d"])
     xi = ca.horzcat(xi0, fwd)
     nu_ = -f["Si"] @ (C @ xi[:, N] + c)

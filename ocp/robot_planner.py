@@ -13,6 +13,7 @@ tightenings between check points are kept from call to call and refined as in
 
 from __future__ import annotations
 
+import concurrent.futures
 import threading
 import time
 
@@ -20,7 +21,7 @@ import numpy as np
 
 from symse3._dual import check_real
 from symse3.ocp import robot as _robot
-from symse3.ocp._robot_model import RobotModel
+from symse3.ocp._robot_model import RobotModel, point_functions
 from symse3.ocp.interior import InteriorPoint
 from symse3.ocp.reach import check_reach
 from symse3.ocp.spline import _as_metric, _check_N
@@ -51,9 +52,17 @@ class RobotPlanner:
         n = robot.nq
         t0 = time.perf_counter()
         nodes = np.arange(2 * n) if self.limits else np.zeros(0, int)
-        generated = RobotModel(robot, self.N, self.metric, self.limits, compiled=False)
-        self.ip = InteriorPoint(generated, 12, nodes, nodes, np.r_[np.zeros(2 * n), np.ones(n)],
-                                f"{robot.name}_motion")
+        # the per-point C (shared with IPOPT's path) compiles beside the interior point's
+        # kernels: two compilers on two cores
+        with concurrent.futures.ThreadPoolExecutor(1) as pool:
+            compiled = pool.submit(point_functions, robot)
+
+            def model(ready: bool) -> RobotModel:
+                points = compiled.result() if ready else point_functions(robot, False)
+                return RobotModel(robot, self.N, self.metric, self.limits, points=points)
+
+            self.ip = InteriorPoint(model, 12, nodes, nodes, np.r_[np.zeros(2 * n), np.ones(n)],
+                                    f"{robot.name}_motion")
         self.build_time = time.perf_counter() - t0
         self._last = None     # (RobotMotion, interior-point duals or None)
         self._lock = threading.Lock()

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -171,16 +172,16 @@ def test_a_non_finite_iterate_is_never_reported_as_converged(planner, task, monk
     fresh planner on the warm path too."""
     if planner._last is None:
         planner.solve(Q0, task[0], T, Xf=task[1])
-    real = planner.ip._iterate
+    real = planner.ip._iterate_dm
 
-    def poisoned(*args):
-        out = list(real(*args))
+    def poisoned(args):
+        out = list(real(args))
         for name in ("X_next", "lam_next"):
             k = interior._OUTPUTS.index(name)
-            out[k] = np.full_like(np.asarray(out[k]), np.nan)
+            out[k] = ca.DM.nan(*out[k].shape)
         return out
 
-    monkeypatch.setattr(planner.ip, "_iterate", poisoned)
+    monkeypatch.setattr(planner.ip, "_iterate_dm", poisoned)
     goal = task[0] @ se3.exp([0.0, 0.0, -0.02, -0.01, 0.02, 0.0])
     motion = planner.solve(Q0, goal, T, Xf=task[1])
     assert motion.stats["solver"] == "ipopt"
