@@ -29,8 +29,7 @@ import numpy as np
 
 from symse3 import se3
 from symse3._dual import check_numeric, check_real
-from symse3.ocp import _kernels, _stages, riccati, spline
-from symse3.ocp._kernels import kernel
+from symse3.ocp import _stages, riccati, spline
 from symse3.ocp.spline import SplineResult
 
 __all__ = ["Planner"]
@@ -105,16 +104,9 @@ def _terminal_function() -> ca.Function:
 @functools.cache
 def _functions(N: int, M_bytes: bytes) -> dict:
     """The Newton step (with its factorisation), the frozen-matrix (chord) step and the
-    evaluation of the stage spline problem of N intervals: MX graphs for CasADi's virtual
-    machine on stage kernels generated to C once per metric, whatever N
-    (:mod:`symse3.ocp._kernels`)."""
+    evaluation of the stage spline problem of N intervals, generated to C in one library (or
+    CasADi's virtual machine without a compiler)."""
     M = np.frombuffer(M_bytes).reshape(6, 6)
-    names = ("newton", "chord", "evaluate")
-    functions = _kernels.build(lambda compiled: _graphs(N, M), "spline_planner")
-    return {name: f.call for name, f in zip(names, functions, strict=True)}
-
-
-def _graphs(N: int, M: np.ndarray) -> list[ca.Function]:
     layout = _stages.Layout(N=N, nx=_NX, nu=_NU, ng=0, nt=_NT, nps=_NPS, npt=12)
     model = _stages.SXModel(_stage_function(M), _terminal_function(), layout,
                             stage_hessian=_stage_hessian_function(M))
@@ -139,27 +131,22 @@ def _graphs(N: int, M: np.ndarray) -> list[ca.Function]:
     F_old = ca.MX.sym("F_old", _NX, (_NX + _NU) * N)
     factors = [ca.MX.sym(n, factor.sparsity_out(4 + i)) for i, n in enumerate(riccati.FACTORS)]
     F_old_sp = ca.project(F_old, factor.sparsity_in(2))
-    change = kernel(_adjoint(F_sp)).map(N)(F, F_old_sp, lam)
+    change = _adjoint(F_sp).map(N)(F, F_old_sp, lam)
     resolve = riccati.resolve_function(_NX, _NU, _NT, N, F_sp)
     chord = resolve(d(S["l_xu"]) + change, F_old_sp, gaps, *terminal, *factors)
     cost = ca.sum2(S["l"]) + T["l"]
     infeasibility = ca.mmax(ca.fabs(ca.vertcat(ca.vec(gaps), T["c"])))
     args, names = [X, U, P, pt, lam, nu, rho], ["X", "U", "P", "pt", "lam", "nu", "rho"]
     steps = ["dx", "du", "lam_next", "nu_next"]
-    return [
+    functions = [
         ca.Function(f"spline_newton_{N}", args, [*full, d(F)], names,
                     [*steps, *riccati.FACTORS, "F"]),
         ca.Function(f"spline_chord_{N}", [*args, F_old, *factors], list(chord),
                     [*names, "F_old", *riccati.FACTORS], steps),
         ca.Function(f"spline_evaluate_{N}", [X, U, P, pt], [cost, infeasibility],
                     ["X", "U", "P", "pt"], ["cost", "infeasibility"])]
-
-
-def _size(dx: ca.DM, du: ca.DM) -> float:
-    """The largest entry of a step; inf if any is not a finite number (``mmax`` skips NaN)."""
-    if not np.isfinite(float(ca.sum1(ca.sum2(dx)) + ca.sum1(ca.sum2(du)))):
-        return np.inf
-    return float(ca.fmax(ca.mmax(ca.fabs(dx)), ca.mmax(ca.fabs(du))))
+    return dict(zip(("newton", "chord", "evaluate"),
+                    riccati.compiled(functions, f"spline_planner_{N}"), strict=True))
 
 
 def _slow_contraction(size: float, last: float, tol: float) -> bool:
@@ -285,22 +272,20 @@ class Planner:
         X[6:12, 0] = X0
         pt = np.r_[se3.log(se3.inv(gref[-1]) @ gf), Xf]       # the goal in the last chart
         P = np.vstack([_relative_poses(gref), np.full((1, N), T / N)])
-        # the iterate and the factorisation stay in CasADi's matrices between the steps
-        X, U = ca.DM(X), ca.DM(np.asfortranarray(X[6:, 1:]))
-        lam, nu, P, pt = ca.DM(state["lam"]), ca.DM(state["nu"]), ca.DM(P), ca.DM(pt)
-        rho = ca.DM(self.rho * N / T)
+        U, lam, nu = np.asfortranarray(X[6:, 1:]), state["lam"], state["nu"]
+        rho = self.rho * N / T
         factors = state["factors"]
         newton = chords = 0
         last, converged = np.inf, False
         for _ in range(self.max_iter):
             if factors is None:                     # a Newton step, and its factorisation
-                out = self._newton([X, U, P, pt, lam, nu, rho])
+                out = self._newton(X, U, P, pt, lam, nu, rho)
                 (dx, du, lam_n, nu_n), factors = out[:4], [out[-1], *out[4:-1]]
                 newton, last = newton + 1, np.inf
             else:                                   # a chord step with the last factorisation
-                dx, du, lam_n, nu_n = self._chord([X, U, P, pt, lam, nu, rho, *factors])
+                dx, du, lam_n, nu_n = self._chord(X, U, P, pt, lam, nu, rho, *factors)
                 chords += 1
-            size = _size(dx, du)
+            size = max(np.abs(dx).max(), np.abs(du).max())
             if not np.isfinite(size):
                 break
             if size > 0.5 * last:                   # the chord steps stall: refactorise here
@@ -313,8 +298,7 @@ class Planner:
             if _slow_contraction(size, last, self.tol):
                 factors = None                      # refactorise at the next point
             last = size
-        cost, infeasibility = (float(v) for v in self._evaluate([X, U, P, pt]))
-        X, lam, nu = X.full(), lam.full(), nu.full().ravel()
+        cost, infeasibility = (np.asarray(v).item() for v in self._evaluate(X, U, P, pt))
         wall = time.perf_counter() - t0
         if not (converged and infeasibility <= 1e2 * self.tol and np.isfinite(cost)):
             return self._fallback(g0, X0, gf, Xf, T, newton + chords, wall)
