@@ -1,6 +1,8 @@
-"""A primal-dual interior-point method for stage problems: each iteration is ONE generated C
-function (the model's derivative blocks, the residuals, Mehrotra's predictor-corrector step with
-the Riccati recursion of :mod:`symse3.ocp.riccati`, the step sizes and the update).
+"""A primal-dual interior-point method for stage problems: each iteration is ONE casadi.Function
+(the model's derivative blocks, the residuals, Mehrotra's predictor-corrector step with the
+Riccati recursion of :mod:`symse3.ocp.riccati`, the step sizes and the update), its stage
+kernels compiled once per problem shape (:mod:`symse3.ocp._kernels`) or, ``specialised``, the
+whole of it generated to C for one N.
 
 The problem is a :class:`symse3.ocp._stages.Model` with bounds: every inequality is a row
 ``lo <= c <= hi`` of the stage constraints (the model's path rows, then chosen components of
@@ -22,8 +24,9 @@ of :mod:`symse3.ocp.riccati`. Steps are cut by the fraction-to-boundary rule (ta
 no line search: the method is for re-solving from a nearby solution (the caller falls back to
 IPOPT when it does not converge).
 
-Everything between two convergence tests is generated C: Python only tests the residuals the
-iteration returns and raises the regularisation when a factorisation fails. Bounds and duals
+Everything between two convergence tests is one call: Python only tests the residuals the
+iteration returns and raises the regularisation when a factorisation fails (starting from the
+last one that worked). The iterate stays in CasADi matrices between the calls. Bounds and duals
 travel packed, four rows per inequality group: ``(lo, hi, has lo, has hi)`` and
 ``(s_l, s_u, z_l, z_u)`` (a missing bound has s = 1 and z = 0, so every expression is a masked
 product, never a branch).
@@ -31,9 +34,12 @@ product, never a branch).
 
 from __future__ import annotations
 
+import warnings
+
 import casadi as ca
 import numpy as np
 
+from symse3 import codegen
 from symse3.ocp import _kernels, _stages, riccati
 from symse3.ocp._kernels import kernel
 
@@ -49,24 +55,29 @@ class InteriorPoint:
     """The interior-point iteration for one stage model (module docstring).
 
     ``model``: the stage model, or ``compiled -> model`` (:func:`symse3.ocp._kernels.build`);
-    ``n_eq``: the first n_eq terminal rows are equalities (via the Riccati
+    ``specialised``: generate the whole iteration to C for this N (the model's per-point
+    functions SX, so that they are generated with it) instead of compiling its stage kernels
+    once for every N; ``n_eq``: the first n_eq terminal rows are equalities (via the Riccati
     recursion), the rest inequalities; ``stage_bounds``, ``terminal_bounds``: indices of x_k
     (x_N) components with bounds; ``free``: 1 for the components of x_0 that may move.
     ``rho``: the augmented term of the terminal equalities (:mod:`symse3.ocp.riccati`).
     """
 
     def __init__(self, model: _stages.Model, n_eq: int, stage_bounds, terminal_bounds, free,
-                 name: str, rho: float = 1e2):
+                 name: str, rho: float = 1e2, specialised: bool = False):
         sketch = model(False) if callable(model) else model
         L = self.layout = sketch.layout
         self.n_eq, self.rho, self.free = n_eq, rho, np.asarray(free, dtype=float)
         self.sb, self.tb = np.asarray(stage_bounds, int), np.asarray(terminal_bounds, int)
         self.m_s = L.ng + len(self.sb)                  # inequality rows per stage
         self.m_t = L.nt - n_eq + len(self.tb)           # terminal inequality rows
-        # compiled per problem shape, not per N: the horizon loop runs in CasADi's VM
-        iteration = _kernels.build(lambda compiled: _iteration(
-            model(True) if compiled and callable(model) else sketch, n_eq, self.sb, self.tb),
-            f"{name}_ip")
+        if specialised:     # the whole iteration generated to C, for this N
+            iteration = _specialised(_iteration(sketch, n_eq, self.sb, self.tb),
+                                     f"{name}_ip_{L.N}")
+        else:               # compiled per problem shape; the horizon loop in CasADi's VM
+            iteration = _kernels.build(lambda compiled: _iteration(
+                model(True) if compiled and callable(model) else sketch, n_eq, self.sb,
+                self.tb), f"{name}_ip")
         self._iterate, self._iterate_dm = _kernels.numpy_function(iteration), iteration.call
 
     # -- duals ------------------------------------------------------------------------------
@@ -180,6 +191,16 @@ class InteriorPoint:
         P, pt, Bs, Bt, free, rho = fixed
         out = self._iterate_dm([X, U, P, pt, lam, nu, Ds, Dt, Bs, Bt, free, rho, delta, mu_min])
         return dict(zip(_OUTPUTS, out, strict=True))
+
+
+def _specialised(iteration: ca.Function, name: str) -> ca.Function:
+    """The iteration generated to C as a whole and loaded (CasADi's VM without a compiler)."""
+    try:
+        return codegen.build([iteration], name)[iteration.name()]
+    except codegen.CompilerNotFound:
+        warnings.warn(f"no C compiler: {name} runs in CasADi's virtual machine (slower)",
+                      RuntimeWarning, stacklevel=3)
+        return iteration
 
 
 _NEXT = ("X_next", "U_next", "lam_next", "nu_next", "Ds_next", "Dt_next")

@@ -160,7 +160,8 @@ def _factor_function(nx: int, nu: int, nt: int, N: int, F_key: str) -> ca.Functi
     C, c, rho, free = a["C"], a["c"], a["rho"], a["free"]
     back = list(range(N - 1, -1, -1))
     acc0 = ca.vertcat(ca.vec(HN + rho * C.T @ C), a["gN"] + rho * C.T @ c, ca.vec(C.T))
-    accs, K, k, Kn, Qi = kernel(_backward_step(nx, nu, nt, F_sp)).mapaccum("riccati_backward_pass", N)(
+    backward = kernel(_backward_step(nx, nu, nt, F_sp)).mapaccum("riccati_backward_pass", N)
+    accs, K, k, Kn, Qi = backward(
         acc0, H[:, _columns(N, nxu)], a["g"][:, back], a["F"][:, _columns(N, nxu)],
         a["d"][:, back])
     # back to stage order: accs[:, i] is the cost-to-go at node N - 1 - i

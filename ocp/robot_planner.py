@@ -2,13 +2,13 @@
 
 The same NLP (:mod:`symse3.ocp._robot_model`: constant jerk per interval, the end-effector J plus
 the regularisation, the limits along the continuous trajectory), solved by the primal-dual
-interior-point method of :mod:`symse3.ocp.interior`: each iteration ONE generated C function (the
-derivative blocks of the per-point functions, the residuals, one Riccati factorisation with
-Mehrotra's predictor and corrector, the step), warm-started from the previous solution and its
-multipliers. The first call, and any call the interior point does not finish, goes through IPOPT
-(:func:`symse3.ocp.solve_robot_motion`), whose multipliers then start the next call. The torque
-tightenings between check points are kept from call to call and refined as in
-:func:`symse3.ocp.solve_robot_motion`.
+interior-point method of :mod:`symse3.ocp.interior`: each iteration ONE call (the derivative
+blocks of the per-point functions, the residuals, one Riccati factorisation with Mehrotra's
+predictor and corrector, the step; its stage kernels compiled once per robot, for every N),
+warm-started from the previous solution and its multipliers. The first call, and any call the
+interior point does not finish, goes through IPOPT (:func:`symse3.ocp.solve_robot_motion`),
+whose multipliers then start the next call. The torque tightenings between check points are
+kept from call to call and refined as in :func:`symse3.ocp.solve_robot_motion`.
 """
 
 from __future__ import annotations
@@ -40,18 +40,34 @@ class RobotPlanner:
     arguments (module docstring for the method). ``stats["solver"]`` is "interior-point" or
     "ipopt" (first call, or fallback). A RobotPlanner holds its warm start: one per thread
     (calls from several threads on one planner are serialised).
+
+    ``specialised``: how the interior point is compiled. False (default): its stage kernels
+    once per robot and metric, for every N (about 20 s with an empty cache for the paper robot;
+    a new N compiles nothing), the horizon loop in CasADi's virtual machine; True: the whole
+    iteration generated to C for this N (minutes of gcc and an 11 MB source for the paper
+    robot, per N), the same iterates, a warm re-solve about 1.1x faster (docs/ocp.md).
     """
 
     def __init__(self, robot, N: int = 60, metric=None, limits: bool = True,
                  regularization: float = _robot.REGULARIZATION, tol: float = 1e-8,
-                 max_iter: int = 40):
+                 max_iter: int = 40, specialised: bool = False):
         self.robot, self.N, self.limits = robot, _check_N(N), bool(limits)
         self.metric = _as_metric(metric)
         self.regularization = check_real(regularization, "regularization")
         self.tol, self.max_iter = check_real(tol, "tol"), int(max_iter)
-        n = robot.nq
         t0 = time.perf_counter()
+        self.ip = self._interior_point(bool(specialised))
+        self.build_time = time.perf_counter() - t0
+        self._last = None     # (RobotMotion, interior-point duals or None)
+        self._lock = threading.Lock()
+
+    def _interior_point(self, specialised: bool) -> InteriorPoint:
+        robot, n = self.robot, self.robot.nq
         nodes = np.arange(2 * n) if self.limits else np.zeros(0, int)
+        args = (12, nodes, nodes, np.r_[np.zeros(2 * n), np.ones(n)], f"{robot.name}_motion")
+        if specialised:
+            model = RobotModel(robot, self.N, self.metric, self.limits, compiled=False)
+            return InteriorPoint(model, *args, specialised=True)
         # the per-point C (shared with IPOPT's path) compiles beside the interior point's
         # kernels: two compilers on two cores
         with concurrent.futures.ThreadPoolExecutor(1) as pool:
@@ -61,11 +77,7 @@ class RobotPlanner:
                 points = compiled.result() if ready else point_functions(robot, False)
                 return RobotModel(robot, self.N, self.metric, self.limits, points=points)
 
-            self.ip = InteriorPoint(model, 12, nodes, nodes, np.r_[np.zeros(2 * n), np.ones(n)],
-                                    f"{robot.name}_motion")
-        self.build_time = time.perf_counter() - t0
-        self._last = None     # (RobotMotion, interior-point duals or None)
-        self._lock = threading.Lock()
+            return InteriorPoint(model, *args)
 
     def __repr__(self) -> str:
         return f"RobotPlanner({self.robot.name!r}, N={self.N}, limits={self.limits})"

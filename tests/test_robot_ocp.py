@@ -165,6 +165,25 @@ def test_planner_re_solves_to_the_ipopt_optimum(planner, tight, limited, task):
         assert fast.margins[kind].min() > -1e-6
 
 
+def test_a_new_horizon_compiles_nothing(planner, tight, task, monkeypatch):
+    """The interior point's C is compiled per robot, not per N: with the N = 60 planner built,
+    a planner for another N runs (IPOPT's first call, then the interior point) with the C
+    compiler forbidden, and reaches IPOPT's optimum."""
+    from symse3 import codegen
+
+    def forbidden(*args):
+        raise AssertionError("compiled for a new N")
+
+    monkeypatch.setattr(codegen, "_compile", forbidden)
+    other = RobotPlanner(tight, N=24)
+    other.solve(Q0, task[0], T, Xf=task[1])
+    goal = task[0] @ se3.exp([0.0, 0.0, 0.02, 0.01, 0.0, 0.0])
+    fast = other.solve(Q0, goal, T, Xf=task[1])
+    assert fast.stats["solver"] == "interior-point"
+    ref = solve_robot_motion(tight, Q0, goal, T, N=24, Xf=task[1], warm_start=fast)
+    assert abs(fast.J - ref.J) <= 1e-8 * ref.J
+
+
 def test_a_non_finite_iterate_is_never_reported_as_converged(planner, task, monkeypatch):
     """A warm interior point whose step turns NaN (seen about once in 100 warm calls: the
     residuals of the NaN iterate then read 0.0) is not converged: the planner falls back to
