@@ -78,7 +78,9 @@ class InteriorPoint:
             iteration = _kernels.build(lambda compiled: _iteration(
                 model(True) if compiled and callable(model) else sketch, n_eq, self.sb,
                 self.tb), f"{name}_ip")
+        iteration, residuals = iteration
         self._iterate, self._iterate_dm = _kernels.numpy_function(iteration), iteration.call
+        self._residuals_dm = residuals.call
 
     # -- duals ------------------------------------------------------------------------------
 
@@ -156,8 +158,9 @@ class InteriorPoint:
         fixed = [ca.DM(a) for a in (P, pt, Bs, Bt, self.free)] + [ca.DM(self.rho)]
         mu_min = tol_complementarity / 10
         it, converged, res, mu, cost, finite, start = 0, False, {}, np.nan, np.nan, True, 0
-        for it in range(max_iter + 1):
-            out, start = self._regularised(point, fixed, start, mu_min)
+        near = False
+
+        def assess(out):
             primal, dual, comp, mu_now = out["residuals"].full().ravel()
             res = {"primal": primal, "dual": dual, "complementarity": comp}
             cost = float(out["cost"])
@@ -165,11 +168,22 @@ class InteriorPoint:
                 log.append(res | {"mu": mu_now})
             finite = bool(np.isfinite(float(out["point_finite"])) and np.isfinite(cost)
                           and np.isfinite([primal, dual, comp]).all())
-            converged = (finite and primal <= tol and dual <= tol_dual
-                         and comp <= tol_complementarity)
+            return res, cost, finite, (finite and primal <= tol and dual <= tol_dual
+                                       and comp <= tol_complementarity)
+
+        for it in range(max_iter + 1):
+            if near:    # the last step was from close by: test this point before stepping
+                res, cost, finite, converged = assess(self._residuals_at(point, fixed))
+                if converged or not finite:
+                    break
+                if log is not None:
+                    log.pop()
+            out, start = self._regularised(point, fixed, start, mu_min)
+            res, cost, finite, converged = assess(out)
             if converged or it == max_iter or not finite or not np.isfinite(float(out["finite"])):
                 break
             point, mu = [out[k] for k in _NEXT], float(out["mu"])
+            near = max(res["primal"], res["dual"]) <= _NEAR
         X, U, lam, nu, Ds, Dt = (a.full() for a in point)
         return {"X": X, "U": U, "duals": _unpack_duals(lam, nu.ravel(), Ds, Dt.ravel(), self.m_s,
                                                          self.m_t),
@@ -186,6 +200,14 @@ class InteriorPoint:
                 return out, i
         return out, len(_DELTAS) - 1
 
+    def _residuals_at(self, point, fixed) -> dict:
+        """The residuals, cost and finiteness at ``point`` without the step (a fifth of an
+        iteration: no Hessians, no factorisation)."""
+        X, U, lam, nu, Ds, Dt = point
+        P, pt, Bs, Bt, free, rho = fixed
+        out = self._residuals_dm([X, U, P, pt, lam, nu, Ds, Dt, Bs, Bt, free, rho, 0.0, 0.0])
+        return dict(zip(("residuals", "cost", "point_finite"), out, strict=True))
+
     def _call_dm(self, point, fixed, delta, mu_min) -> dict:
         X, U, lam, nu, Ds, Dt = point
         P, pt, Bs, Bt, free, rho = fixed
@@ -193,15 +215,20 @@ class InteriorPoint:
         return dict(zip(_OUTPUTS, out, strict=True))
 
 
-def _specialised(iteration: ca.Function, name: str) -> ca.Function:
-    """The iteration generated to C as a whole and loaded (CasADi's VM without a compiler)."""
+def _specialised(functions, name: str) -> tuple:
+    """The functions generated to C as a whole and loaded (CasADi's VM without a compiler)."""
     try:
-        return codegen.build([iteration], name)[iteration.name()]
+        lib = codegen.build(list(functions), name)
     except codegen.CompilerNotFound:
         warnings.warn(f"no C compiler: {name} runs in CasADi's virtual machine (slower)",
                       RuntimeWarning, stacklevel=3)
-        return iteration
+        return tuple(functions)
+    return tuple(lib[f.name()] for f in functions)
 
+
+#: After a step from a point with primal and dual residuals below this, the next point is tested
+#: by the residuals alone before an iteration (typically the last test of a warm re-solve).
+_NEAR = 1e-4
 
 _NEXT = ("X_next", "U_next", "lam_next", "nu_next", "Ds_next", "Dt_next")
 _OUTPUTS = ("residuals", "cost", "cs", "ct", "X_next", "U_next", "lam_next", "nu_next",
@@ -354,15 +381,17 @@ def _stationarity(nx: int, nxu: int, F_sp, J_sp) -> ca.Function:
     return ca.Function("ip_stationarity", [g, F, lam, J, z], [ca.densify(g + F.T @ lam + J.T @ z)])
 
 
-def _iteration(model: _stages.Model, n_eq: int, sb, tb) -> ca.Function:
-    """One interior-point iteration (module docstring) as a casadi.Function::
+def _iteration(model: _stages.Model, n_eq: int, sb, tb) -> tuple[ca.Function, ca.Function]:
+    """One interior-point iteration (module docstring) as a casadi.Function, and the function
+    of its residuals, cost and ``point_finite`` only::
 
         (X, U, P, pt, lam, nu, Ds, Dt, Bs, Bt, free, rho, delta, mu_min) -> (residuals, cost,
          cs, ct, X, U, lam, nu, Ds, Dt, mu, finite)
 
     ``residuals`` (primal, dual, complementarity, mean complementarity), ``cost``, and the rows
     ``cs``, ``ct`` at the given point; the point after the step, the centring target ``mu`` of
-    the step and ``finite`` (0, or NaN when the factorisation failed: raise delta)."""
+    the step, ``finite`` (0, or NaN when the factorisation failed: raise delta) and
+    ``point_finite`` (0, or NaN when the given point is not finite numbers)."""
     L = model.layout
     N, nx, nxu = L.N, L.nx, L.nxu
     m_s, m_t = L.ng + len(sb), L.nt - n_eq + len(tb)
@@ -398,12 +427,15 @@ def _iteration(model: _stages.Model, n_eq: int, sb, tb) -> ca.Function:
     point_finite = 0 * _total([X, U, lam, nu, Ds, Dt])
     names_in = ["X", "U", "P", "pt", "lam", "nu", "Ds", "Dt", "Bs", "Bt", "free", "rho", "delta",
                 "mu_min"]
-    return ca.Function(
-        f"ip_iteration_{nx}_{L.nu}_{N}",
-        [X, U, P, pt, lam, nu, Ds, Dt, Bs, Bt, free, rho, delta, mu_min],
+    inputs = [X, U, P, pt, lam, nu, Ds, Dt, Bs, Bt, free, rho, delta, mu_min]
+    return (ca.Function(
+        f"ip_iteration_{nx}_{L.nu}_{N}", inputs,
         [residuals, cost, cs, ct, X + ap * dx, U + ap * du, lam + ap * (lam_n - lam),
          nu + ap * (nu_n - nu), d(new[0]), d(new[1]), target, finite, point_finite],
-        names_in, list(_OUTPUTS))
+        names_in, list(_OUTPUTS)),
+        # the same graph for its first outputs only: what they do not need is not evaluated
+        ca.Function(f"ip_residuals_{nx}_{L.nu}_{N}", inputs, [residuals, cost, point_finite],
+                    names_in, ["residuals", "cost", "point_finite"]))
 
 
 def _residuals(L, groups, base, Js, Jt, lam, nu, zs, zt, free, sp) -> ca.MX:
