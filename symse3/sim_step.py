@@ -311,6 +311,8 @@ def _rhs(robot, x, tau_cmd, p):
     applied, dact = _lagged(x, tau_cmd, p, n)
     stops = limits.stop_torque(s["q"], s["dq"], robot.lower, robot.upper, P["stop_stiffness"],
                                P["stop_damping"])
+    if getattr(robot, "has_friction", False):   # frictionless: the same expression as ever
+        stops = stops + robot.function("friction_torque")(s["dq"])
     ddq = robot.function("forward_dynamics")(s["q"], s["dq"], applied + stops)
     ddrift = P["drift_rate"] + P["drift_scale"] * s["dq"]
     return ca.vertcat(s["dq"], ddq, dact, ddrift)

@@ -24,7 +24,12 @@ from symse3 import se3, so3
 from symse3.robot.chain import Chain, Joint
 
 __all__ = ["joint_poses", "fk", "link_poses", "jacobian", "jacobian_dot_times_qdot", "rnea",
-           "crba", "aba", "kinetic_energy", "potential_energy"]
+           "crba", "aba", "kinetic_energy", "potential_energy", "friction_torque",
+           "FRICTION_SPEED"]
+
+#: The speed (rad/s or m/s) over which the smooth Coulomb friction of :func:`friction_torque`
+#: turns: ``tanh(dq / FRICTION_SPEED)`` is 0.76 of the full friction at it, 0.9999 at five times.
+FRICTION_SPEED = 1e-2
 
 
 def _dm(a) -> ca.DM:
@@ -242,3 +247,14 @@ def potential_energy(chain: Chain, q):
         c = g[:3, :3] @ _dm(j.com) + g[:3, 3]
         U = U - j.mass * (_dm(chain.gravity).T @ c)
     return U
+
+
+def friction_torque(chain: Chain, dq):
+    """The joint friction torque ``-b dq - Tc tanh(dq / v_s)``: viscous damping b and Coulomb
+    friction Tc per joint (``Joint.damping``, ``Joint.friction``; a URDF's ``<dynamics damping
+    friction>``), the sign function of the Coulomb term smoothed over :data:`FRICTION_SPEED`
+    (the plant's ODE stays smooth; MuJoCo's ``frictionloss`` is the same force as a soft
+    constraint instead). Not part of eq. (22): the paper's setting is frictionless."""
+    b = ca.DM([j.damping for j in chain.joints])
+    c = ca.DM([j.friction for j in chain.joints])
+    return -b * dq - c * ca.tanh(dq / FRICTION_SPEED)

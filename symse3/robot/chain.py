@@ -58,6 +58,8 @@ class Joint:
     upper: float
     velocity_limit: float
     effort_limit: float
+    damping: float = 0.0    # viscous joint damping b (N m s/rad or N s/m)
+    friction: float = 0.0   # Coulomb joint friction Tc (N m or N)
 
     @property
     def screw(self) -> np.ndarray:
@@ -91,6 +93,23 @@ class Chain:
         joints = [dataclasses.replace(j, armature=float(v)) for j, v in zip(self.joints, a,
                                                                               strict=True)]
         return dataclasses.replace(self, joints=tuple(joints))
+
+    def with_friction(self, damping, friction) -> Chain:
+        """The same chain with another viscous damping and Coulomb friction per joint;
+        ValueError if either is not n finite values >= 0."""
+        b = _checked_nonnegative(damping, self.n, "damping")
+        c = _checked_nonnegative(friction, self.n, "friction")
+        joints = [dataclasses.replace(j, damping=float(bi), friction=float(ci))
+                  for j, bi, ci in zip(self.joints, b, c, strict=True)]
+        return dataclasses.replace(self, joints=tuple(joints))
+
+
+def _checked_nonnegative(values, n: int, name: str) -> np.ndarray:
+    v = np.asarray(values, dtype=float).reshape(-1)
+    if v.shape != (n,) or not np.all(np.isfinite(v)) or np.any(v < 0):
+        raise ValueError(f"{name}: expected {n} finite non-negative numbers (one per free "
+                         f"joint), got {values!r}")
+    return v
 
 
 def _snap(a: np.ndarray) -> np.ndarray:
@@ -195,7 +214,8 @@ def chain_from_pin(model: pin.Model, tip_frame: str, armature=None, name: str = 
                 mass=float(Y.mass), com=np.asarray(Y.lever, dtype=float).copy(),
                 armature=float(armature[iv]), lower=_limit(lower), upper=_limit(upper),
                 velocity_limit=_limit(model.velocityLimit[iv]),
-                effort_limit=_limit(model.effortLimit[iv])))
+                effort_limit=_limit(model.effortLimit[iv]),
+                damping=float(model.damping[iv]), friction=float(model.friction[iv])))
         body_of.append(len(joints) - 1)
     g = np.asarray(model.gravity.linear, dtype=float).copy()
     chain = Chain(name=name, joints=tuple(joints), tip_joint=-1, tip_placement=np.eye(4),

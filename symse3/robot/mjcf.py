@@ -98,6 +98,10 @@ def _joint(robot, i, Q, limited, tc) -> str:
     R, t = Q[:3, :3], Q[:3, 3]
     attrs = [f'name="{j.name}"', f'type="{"hinge" if j.kind == "revolute" else "slide"}"',
              f'axis="{_f(R.T @ j.axis)}"', f'armature="{_f(j.armature)}"']
+    if j.damping:
+        attrs.append(f'damping="{_f(j.damping)}"')
+    if j.friction:
+        attrs.append(f'frictionloss="{_f(j.friction)}"')
     if np.any(t != 0):
         attrs.append(f'pos="{_f(-R.T @ t)}"')
     lo, hi = robot.lower[i], robot.upper[i]

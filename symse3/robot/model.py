@@ -39,6 +39,7 @@ _FUNCTIONS = {
     "forward_dynamics": (("q", "dq", "tau"), "ddq", alg.aba),
     "kinetic_energy": (("q", "dq"), "T", alg.kinetic_energy),
     "potential_energy": (("q",), "U", alg.potential_energy),
+    "friction_torque": (("dq",), "tau_f", alg.friction_torque),
 }
 
 
@@ -109,13 +110,15 @@ class Robot:
         self.velocity_limit = np.array([j.velocity_limit for j in chain.joints])
         self.effort_limit = np.array([j.effort_limit for j in chain.joints])
         self.armature = np.array([j.armature for j in chain.joints])
+        self.damping = np.array([j.damping for j in chain.joints])
+        self.friction = np.array([j.friction for j in chain.joints])
         self.gravity_vector = chain.gravity.copy()
         self._functions: dict[str, ca.Function] = {}
         self._frame_functions: dict[str, ca.Function] = {}
 
     @classmethod
     def from_urdf(cls, path, tip_frame: str, *, locked=None, base=None, base_inertia=None,
-                  armature=None, gravity=(0.0, 0.0, -9.81)) -> Robot:
+                  armature=None, gravity=(0.0, 0.0, -9.81), friction: bool = False) -> Robot:
         """Load a robot from a URDF file through Pinocchio: the chain from the root to
         ``tip_frame``, every other joint locked (docs/robot.md).
 
@@ -136,6 +139,10 @@ class Robot:
 
         ``armature``: the reflected motor inertia per free joint, a sequence in ``joint_names``
         order or a dict name -> value (default: zeros); ``gravity``: the world-frame vector.
+        ``friction``: keep the joints' ``<dynamics damping friction>`` (docs/robot.md: the
+        simulator's plant and ``to_mjcf`` then include them); by default they are set to zero,
+        as before, since the controllers here do not compensate friction
+        (:meth:`with_friction` sets them on any robot).
         Supported joints: revolute, continuous, prismatic (any axis) and fixed (merged into
         their parent link). Raises ValueError, naming the reason and the way out, for a missing
         file, a closed loop, an unsupported joint, an unknown frame or joint name, a locked
@@ -153,7 +160,8 @@ class Robot:
             names = [j.name for j in chain.joints]
             chain = chain.with_armature(_armature(armature, names, reduction.locked))
         model.armature = np.array([j.armature for j in chain.joints])
-        return cls(chain, model, tip_frame, reduction.locked)
+        robot = cls(chain, model, tip_frame, reduction.locked)
+        return robot if friction else robot.with_friction(np.zeros(robot.nq), np.zeros(robot.nq))
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, nq={self.nq}, tip={self.tip_frame!r})"
@@ -318,6 +326,32 @@ class Robot:
         """``ddq = M(q)^-1 (tau - C(q, dq) dq - g(q))`` (eq. 22 solved for ddq) by Featherstone's
         articulated-body algorithm."""
         return self._call("forward_dynamics", q, dq, tau)
+
+    def friction_torque(self, dq):
+        """The joint friction ``-damping dq - friction tanh(dq / FRICTION_SPEED)``
+        (:func:`symse3.robot.algorithms.friction_torque`; zero unless the URDF or
+        :meth:`with_friction` gives damping or friction). The simulator adds it to the applied
+        torque; the dynamics of eq. (22) exclude it, as Pinocchio's do."""
+        return self._call("friction_torque", dq)
+
+    @property
+    def has_friction(self) -> bool:
+        """Whether any joint has damping or Coulomb friction."""
+        return bool(np.any(self.damping) or np.any(self.friction))
+
+    def with_friction(self, damping=None, friction=None) -> Robot:
+        """This robot with the viscous damping (N m s/rad, N s/m) and Coulomb friction
+        (N m, N) per joint given (sequences in ``joint_names`` order; None keeps the current
+        ones). The other functions are shared; the generated code of a frictionless robot is
+        unchanged."""
+        chain = self.chain.with_friction(self.damping if damping is None else damping,
+                                         self.friction if friction is None else friction)
+        model = self.pin_model.copy()
+        model.damping = np.array([j.damping for j in chain.joints])
+        model.friction = np.array([j.friction for j in chain.joints])
+        robot = type(self)(chain, model, self.tip_frame, self.locked)
+        robot._functions = {k: f for k, f in self._functions.items() if k != "friction_torque"}
+        return robot
 
     def kinetic_energy(self, q, dq):
         """``dq^T M(q) dq / 2``, summed over the bodies and the armature."""
