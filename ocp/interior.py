@@ -160,24 +160,23 @@ class InteriorPoint:
         it, converged, res, mu, cost, finite, start = 0, False, {}, np.nan, np.nan, True, 0
         near = False
 
-        def assess(out):
+        def assess(out, record: bool = True):
             primal, dual, comp, mu_now = out["residuals"].full().ravel()
             res = {"primal": primal, "dual": dual, "complementarity": comp}
             cost = float(out["cost"])
-            if log is not None:
-                log.append(res | {"mu": mu_now})
             finite = bool(np.isfinite(float(out["point_finite"])) and np.isfinite(cost)
                           and np.isfinite([primal, dual, comp]).all())
-            return res, cost, finite, (finite and primal <= tol and dual <= tol_dual
-                                       and comp <= tol_complementarity)
+            converged = (finite and primal <= tol and dual <= tol_dual
+                         and comp <= tol_complementarity)
+            if log is not None and (record or converged or not finite):
+                log.append(res | {"mu": mu_now})
+            return res, cost, finite, converged
 
         for it in range(max_iter + 1):
             if near:    # the last step was from close by: test this point before stepping
-                res, cost, finite, converged = assess(self._residuals_at(point, fixed))
+                res, cost, finite, converged = assess(self._residuals_at(point, fixed), False)
                 if converged or not finite:
                     break
-                if log is not None:
-                    log.pop()
             out, start = self._regularised(point, fixed, start, mu_min)
             res, cost, finite, converged = assess(out)
             if converged or it == max_iter or not finite or not np.isfinite(float(out["finite"])):

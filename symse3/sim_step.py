@@ -280,7 +280,7 @@ def _controller(robot, controller: str, weighting: str, x, ref, p, posture: str 
     q_m, dq_m = s["q"] + s["drift"], s["dq"] + drift_velocity  # what the encoders/odometry say
     if controller == "joint":
         tau = control.joint_torque_expression(robot, q_m, dq_m, r["q_r"], r["dq_r"], r["ddq_r"],
-                                              P["Kp"], P["Kd"])
+                                              P["Kp"], P["Kd"]) + _compensation(robot, dq_m)
         return limits.saturate(tau, P["tau_max"]), ca.SX.zeros(6), ca.SX.zeros(6), tau
     # the end effector measured in the workspace: the true pose and twist
     g, X = robot.fk(s["q"]), robot.jacobian(s["q"]) @ s["dq"]
@@ -292,7 +292,18 @@ def _controller(robot, controller: str, weighting: str, x, ref, p, posture: str 
         P["w"], P["k_null"], P["d_null"], r["q_r"] if moving else P["q_nominal"], pullback,
         weighting, **{k: P[k] for k in ("tau_max", "k_limit", "limit_margin", "sr_damping",
                                         "sr_mu0", "sr_length")}, **moving)
+    if getattr(robot, "friction_compensated", False) and robot.has_friction:
+        tau = out["tau_unclipped"] + _compensation(robot, dq_m)
+        return limits.saturate(tau, P["tau_max"]), out["f_ff"], out["f_pd"], tau
     return out["tau"], out["f_ff"], out["f_pd"], out["tau_unclipped"]
+
+
+def _compensation(robot, dq_m):
+    """``-friction_torque(dq_m)`` when the robot's controllers compensate its friction
+    (``Robot.with_friction(compensated=True)``), else nothing (0, the expression unchanged)."""
+    if getattr(robot, "friction_compensated", False) and robot.has_friction:
+        return -robot.function("friction_torque")(dq_m)
+    return 0
 
 
 def _lagged(x, tau_cmd, p, n):

@@ -112,3 +112,21 @@ def test_closed_loops_agree_with_damping():
     free = sim.simulate(robot, **kw)
     assert np.abs(ours.ee - theirs.ee).max() < 1e-9
     assert np.abs(ours.ee - free.ee).max() > 1e-4
+
+
+def test_corkes_friction_and_its_compensation():
+    """Corke's joint friction on the Puma (about 26 N m of Coulomb friction at joint 1): the
+    paper's workspace controller, which does not know it, ends the 6 s run degrees and
+    centimetres off; told to compensate it (``compensated=True``: the model's friction at the
+    measured rates added to its torque) the run stays within 2 mm of the frictionless one
+    (measured 0.86 mm: the torque is held over each 1 ms step while the Coulomb term reverses
+    within 0.01 rad/s when a joint turns back) and ends within 0.1 deg (measured 0.051)."""
+    free = sim.simulate(mobile_manipulator())
+    rubbing = mobile_manipulator(friction=True)
+    assert rubbing.has_friction and not rubbing.friction_compensated
+    np.testing.assert_array_equal(rubbing.damping[:3], 0.0)
+    off = sim.simulate(rubbing)
+    assert np.degrees(off.pose_error_angle[-1]) > 10 and off.pose_error_translation[-1] > 0.05
+    on = sim.simulate(rubbing.with_friction(compensated=True))
+    assert np.abs(on.ee[:, :3, 3] - free.ee[:, :3, 3]).max() < 2e-3
+    assert np.degrees(on.pose_error_angle[-1]) < 0.1

@@ -19,16 +19,23 @@ __all__ = ["Robot", "mobile_manipulator", "URDF_PATH", "parameters", "to_mjcf"]
 
 
 @functools.cache
-def _mobile_manipulator(gravity: tuple[float, float, float]) -> Robot:
-    return Robot.from_urdf(URDF_PATH, parameters.TIP_FRAME, armature=parameters.ARMATURE,
-                           gravity=gravity)
+def _mobile_manipulator(gravity: tuple[float, float, float], friction: bool) -> Robot:
+    robot = Robot.from_urdf(URDF_PATH, parameters.TIP_FRAME, armature=parameters.ARMATURE,
+                            gravity=gravity)
+    if not friction:
+        return robot
+    base = (0.0,) * 3
+    return robot.with_friction(base + parameters.PUMA560_DAMPING,
+                               base + parameters.PUMA560_FRICTION)
 
 
-def mobile_manipulator(gravity=(0.0, 0.0, -9.81)) -> Robot:
+def mobile_manipulator(gravity=(0.0, 0.0, -9.81), friction: bool = False) -> Robot:
     """The Puma 560 on the Nomad XR4000 holonomic base (paper Section 5), tip frame ``"ee"``.
 
     Joints: base_x, base_y (prismatic), base_yaw, puma_joint1..6 (revolute); armature
-    ``parameters.ARMATURE``. The same object is returned for the same gravity, so its
-    casadi.Functions are built once.
+    ``parameters.ARMATURE``. The same object is returned for the same arguments, so its
+    casadi.Functions are built once. ``friction``: Corke's joint friction on the arm
+    (``parameters.PUMA560_DAMPING``, ``PUMA560_FRICTION``; the base has none); the paper's
+    setting is frictionless (the default).
     """
-    return _mobile_manipulator(tuple(float(v) for v in gravity))
+    return _mobile_manipulator(tuple(float(v) for v in gravity), bool(friction))

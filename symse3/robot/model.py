@@ -112,6 +112,8 @@ class Robot:
         self.armature = np.array([j.armature for j in chain.joints])
         self.damping = np.array([j.damping for j in chain.joints])
         self.friction = np.array([j.friction for j in chain.joints])
+        #: whether the simulator's controllers cancel :meth:`friction_torque` (with_friction)
+        self.friction_compensated = False
         self.gravity_vector = chain.gravity.copy()
         self._functions: dict[str, ca.Function] = {}
         self._frame_functions: dict[str, ca.Function] = {}
@@ -339,11 +341,14 @@ class Robot:
         """Whether any joint has damping or Coulomb friction."""
         return bool(np.any(self.damping) or np.any(self.friction))
 
-    def with_friction(self, damping=None, friction=None) -> Robot:
+    def with_friction(self, damping=None, friction=None, compensated: bool | None = None
+                      ) -> Robot:
         """This robot with the viscous damping (N m s/rad, N s/m) and Coulomb friction
         (N m, N) per joint given (sequences in ``joint_names`` order; None keeps the current
-        ones). The other functions are shared; the generated code of a frictionless robot is
-        unchanged."""
+        ones). ``compensated``: the simulator's controllers add ``-friction_torque(dq)`` (the
+        model's friction at the measured rates) to their torque before its saturation (None
+        keeps the current choice; a new robot's is False). The other functions are shared; the
+        generated code of a frictionless robot is unchanged."""
         chain = self.chain.with_friction(self.damping if damping is None else damping,
                                          self.friction if friction is None else friction)
         model = self.pin_model.copy()
@@ -351,6 +356,8 @@ class Robot:
         model.friction = np.array([j.friction for j in chain.joints])
         robot = type(self)(chain, model, self.tip_frame, self.locked)
         robot._functions = {k: f for k, f in self._functions.items() if k != "friction_torque"}
+        robot.friction_compensated = bool(self.friction_compensated if compensated is None
+                                          else compensated)
         return robot
 
     def kinetic_energy(self, q, dq):

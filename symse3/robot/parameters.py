@@ -22,7 +22,8 @@ import math
 from dataclasses import dataclass, replace
 
 __all__ = ["DHLink", "PUMA560", "PUMA560_CORKE", "LINK1_CORRECTION", "LINK3_CORRECTION",
-           "PUMA560_ARMATURE", "PUMA560_CONFIGURATIONS", "BASE_MASS",
+           "PUMA560_ARMATURE", "PUMA560_MOTOR_FRICTION", "PUMA560_DAMPING", "PUMA560_FRICTION",
+           "PUMA560_CONFIGURATIONS", "BASE_MASS",
            "BASE_RADIUS", "BASE_HEIGHT", "BASE_DECK_HEIGHT", "BASE_ARMATURE", "BASE_XY_LIMIT",
            "BASE_YAW_LIMIT", "BASE_VELOCITY_LIMIT", "BASE_EFFORT_LIMIT", "ARM_VELOCITY_LIMIT",
            "ARM_EFFORT_LIMIT", "ARMATURE", "JOINT_NAMES", "TIP_FRAME"]
@@ -94,6 +95,21 @@ PUMA560 = (replace(PUMA560_CORKE[0], **LINK1_CORRECTION), PUMA560_CORKE[1],
 #: Reflected motor inertia Jm G^2 of the six arm joints: (0.784, 2.325, 0.577, 0.191, 0.171,
 #: 0.194) kg m^2 rounded. Without it the wrist accelerations reach about 1e5 rad/s^2.
 PUMA560_ARMATURE = tuple(link.armature for link in PUMA560)
+
+#: Corke's motor-side friction of the six arm joints (same file): viscous B (N m s/rad) and
+#: Coulomb Tc for positive and negative motion (N m), measured at the motor.
+PUMA560_MOTOR_FRICTION = (
+    (1.48e-3, (0.395, -0.435)), (0.817e-3, (0.126, -0.071)), (1.38e-3, (0.132, -0.105)),
+    (71.2e-6, (11.2e-3, -16.9e-3)), (82.6e-6, (9.26e-3, -14.5e-3)),
+    (36.7e-6, (3.96e-3, -10.5e-3)))
+#: At the joints: damping ``B G^2`` (5.80, 9.50, 3.98, 0.412, 0.427, 0.216 N m s/rad) and a
+#: symmetric Coulomb friction ``|G| (|Tc+| + |Tc-|) / 2`` (26.0, 10.6, 6.36, 1.07, 0.854,
+#: 0.554 N m: our model has one magnitude per joint, the mean of Corke's two directions).
+PUMA560_DAMPING = tuple(B * link.gear**2 for (B, _), link in zip(PUMA560_MOTOR_FRICTION,
+                                                                   PUMA560_CORKE, strict=True))
+PUMA560_FRICTION = tuple(abs(link.gear) * (abs(tc[0]) + abs(tc[1])) / 2
+                         for (_, tc), link in zip(PUMA560_MOTOR_FRICTION, PUMA560_CORKE,
+                                                  strict=True))
 
 #: Corke's named arm configurations (rad): zero ('L' shape), ready (arm up), stretched, nominal.
 PUMA560_CONFIGURATIONS = {
