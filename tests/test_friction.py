@@ -118,8 +118,8 @@ def test_corkes_friction_and_its_compensation():
     """Corke's joint friction on the Puma (about 26 N m of Coulomb friction at joint 1): the
     paper's workspace controller, which does not know it, ends the 6 s run degrees and
     centimetres off; told to compensate it (``compensated=True``: the model's friction at the
-    measured rates added to its torque) the run stays within 2 mm of the frictionless one
-    (measured 0.86 mm: the torque is held over each 1 ms step while the Coulomb term reverses
+    measured rates added to its torque) the tip stays within 2 mm of the frictionless run's
+    (measured 0.32 mm: the torque is held over each 1 ms step while the Coulomb term reverses
     within 0.01 rad/s when a joint turns back) and ends within 0.1 deg (measured 0.051)."""
     free = sim.simulate(mobile_manipulator())
     rubbing = mobile_manipulator(friction=True)
