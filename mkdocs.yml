@@ -53,6 +53,8 @@ plugins:
             show_root_full_path: true
             show_symbol_type_heading: true
             members_order: source
+            merge_init_into_class: true
+            show_signature_annotations: true
             filters: ["!^_"]
             heading_level: 2
 nav:

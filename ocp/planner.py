@@ -203,6 +203,21 @@ class Planner:
     A Planner holds its warm start: give each thread (each control loop) its own; calls on one
     Planner from several threads are serialised. The generated code is built on construction
     (once per N and metric, cached on disk).
+
+    Parameters
+    ----------
+    N : int
+        The number of intervals.
+    metric : symse3.metric.Metric or (6, 6) array, optional
+        Positive definite; default ``double_geodesic(1, 1)``.
+    tol : float
+        The Newton / chord step size at which the iteration stops.
+    max_iter : int
+        Steps per call before the call falls back to IPOPT.
+    rho : float
+        The weight of the augmented term of the terminal constraints (scaled by N / T).
+    recentre : float
+        How far (rad or m) a node may drift from its chart centre before the charts move.
     """
 
     def __init__(self, N: int = 64, metric=None, tol: float = 1e-9, max_iter: int = 20,

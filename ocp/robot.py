@@ -320,19 +320,51 @@ def solve_robot_motion(robot, q0, gf, T: float, *, N: int = 60, Xf=None, dq0=Non
     eq. 8, with the regularisation of the module docstring), from the joint state (q0, dq0) at
     t = 0 to the end-effector pose gf with body twist Xf at t = T, within the joint limits.
 
-    ``robot``: a :class:`symse3.robot.Robot`; ``q0`` (n,) within the limits, ``dq0`` (n,)
-    (default rest); ``gf`` (4, 4), ``Xf`` (6,) body twist (omega, v) (default rest); ``N``
-    intervals; ``metric``: positive-definite (default ``double_geodesic(1, 1)``); ``limits``:
-    enforce the position, velocity and torque limits of the robot (``robot.lower``, ``upper``,
-    ``velocity_limit``, ``effort_limit``) along the continuous trajectory; ``regularization``:
-    eps > 0. ``warm_start``: a previous :class:`RobotMotion` on the same grid size (its torque
-    tightenings and multipliers are reused), or joints (N + 1, n) at the grid times (e.g. an
-    interpolation to a goal configuration); default: the De Casteljau cubic to the goal through
-    the differential IK, clipped to the limits. ``options``: extra nlpsol/IPOPT options.
+    Parameters
+    ----------
+    robot : symse3.robot.Robot
+    q0 : (n,) array
+        The initial joints, within the limits when ``limits``.
+    gf : (4, 4) array
+        The end-effector pose at t = T.
+    T : float
+        The duration (> 0).
+    N : int
+        The number of intervals.
+    Xf : (6,) array, optional
+        The end-effector body twist (omega, v) at T; default rest.
+    dq0 : (n,) array, optional
+        The initial joint rates; default rest.
+    metric : symse3.metric.Metric or (6, 6) array, optional
+        Positive definite; default ``double_geodesic(1, 1)``.
+    limits : bool
+        Enforce the position, velocity and torque limits of the robot (``robot.lower``,
+        ``upper``, ``velocity_limit``, ``effort_limit``) along the continuous trajectory.
+    regularization : float
+        eps > 0 of the joint-space term.
+    warm_start : RobotMotion or (N + 1, n) array, optional
+        A previous motion on the same grid size (its torque tightenings and multipliers are
+        reused), or joints at the grid times (e.g. an interpolation to a goal configuration);
+        default: the De Casteljau cubic to the goal through the differential IK, clipped to the
+        limits.
+    options : dict, optional
+        Extra nlpsol/IPOPT options.
 
-    Raises ValueError on bad input and :class:`symse3.ocp.SolveError` (with IPOPT's ``status``) when
-    IPOPT does not converge, e.g. for a task the limits make infeasible; a goal beyond the
-    tip's reach (:func:`check_reach`) is refused so at once, without solving.
+    Returns
+    -------
+    RobotMotion
+        The joints, rates, accelerations, torques and jerks at the grid nodes, J of the
+        end-effector curve, the margins to the limits along the continuous trajectory and
+        IPOPT's ``stats``.
+
+    Raises
+    ------
+    ValueError
+        Bad input, or an initial state outside the limits.
+    SolveError
+        IPOPT did not converge (with its ``status`` and last iterate), e.g. for a task the
+        limits make infeasible; a goal beyond the tip's reach (:func:`check_reach`) is refused
+        so at once, without solving (``"Unreachable_Goal"``).
     """
     q0, dq0, gf, Xf, T, eps = _check_inputs(robot, q0, gf, T, Xf, dq0, regularization)
     N = _check_N(N)

@@ -41,11 +41,28 @@ class RobotPlanner:
     "ipopt" (first call, or fallback). A RobotPlanner holds its warm start: one per thread
     (calls from several threads on one planner are serialised).
 
-    ``specialised``: how the interior point is compiled. False (default): its stage kernels
-    once per robot and metric, for every N (about 20 s with an empty cache for the paper robot;
-    a new N compiles nothing), the horizon loop in CasADi's virtual machine; True: the whole
-    iteration generated to C for this N (minutes of gcc and an 11 MB source for the paper
-    robot, per N), the same iterates, a warm re-solve about 1.1x faster (docs/ocp.md).
+    Parameters
+    ----------
+    robot : symse3.robot.Robot
+    N : int
+        The number of intervals of every plan.
+    metric : symse3.metric.Metric or (6, 6) array, optional
+        The metric of J; default ``double_geodesic(1, 1)``.
+    limits : bool
+        Hold the position, velocity and torque limits (as :func:`~symse3.ocp.solve_robot_motion`).
+    regularization : float
+        eps > 0 of the joint-space term.
+    tol : float
+        The primal tolerance of the interior point (its dual one is 1e-7, its complementarity
+        1e-11).
+    max_iter : int
+        Interior-point iterations per call before the call falls back to IPOPT.
+    specialised : bool
+        How the interior point is compiled. False (default): its stage kernels once per robot
+        and metric, for every N (about 20 s with an empty cache for the paper robot; a new N
+        compiles nothing), the horizon loop in CasADi's virtual machine; True: the whole
+        iteration generated to C for this N (minutes of gcc and an 11 MB source for the paper
+        robot, per N), the same iterates, a warm re-solve about 1.1x faster (docs/ocp.md).
     """
 
     def __init__(self, robot, N: int = 60, metric=None, limits: bool = True,

@@ -484,19 +484,45 @@ def solve_spline(g0, X0, gf, Xf, T: float = 1.0, N: int = 64, metric=None,
 
     Minimises ``J = int_0^T <nabla_gammadot gammadot, nabla_gammadot gammadot>_M dt`` over curves
     with ``gamma(0) = g0``, ``gamma(T) = gf`` and body twists X0, Xf at the ends; its extremals
-    satisfy Theorem 1 (see :func:`theorem1_residual`). ``metric``: a positive-definite
-    ``symse3.metric.Metric`` or 6x6 matrix (default ``double_geodesic(1, 1)``). The scheme (module
-    docstring) has order 6 in h = T/N. ``warm_start``: ``"double_geodesic"`` (default) or
-    ``"screw"`` De Casteljau curve, any Curve, or a SplineResult on the same grid.
+    satisfy Theorem 1 (see :func:`theorem1_residual`). The scheme (module docstring) has order 6
+    in h = T/N. The NLP is built once per (N, metric, options) and re-solved with new boundary
+    data and T (they are NLP parameters).
 
-    IPOPT runs to a KKT error of 1e-11; ``stats["status"]`` may also be
-    ``"Solved_To_Acceptable_Level"`` (KKT error below 1e-9 but stalled, e.g. data within 1e-6 of
-    a rotation by pi). The NLP is built once per (N, metric, options) and re-solved with new
-    boundary data and T
-    (they are NLP parameters). ``options``: extra nlpsol/IPOPT options, e.g.
-    ``{"ipopt.max_iter": 20}``.
-    Raises ValueError on bad input and :class:`SolveError` if IPOPT does not converge.
+    Parameters
+    ----------
+    g0, gf : (4, 4) array
+        The poses at t = 0 and t = T.
+    X0, Xf : (6,) array
+        The body twists (omega, v) there.
+    T : float
+        The duration (> 0).
+    N : int
+        The number of intervals of the grid.
+    metric : symse3.metric.Metric or (6, 6) array, optional
+        Positive definite; default ``double_geodesic(1, 1)``.
+    warm_start : str, Curve or SplineResult, optional
+        ``"double_geodesic"`` (default) or ``"screw"`` De Casteljau curve, any Curve, or a
+        SplineResult on the same grid.
+    options : dict, optional
+        Extra nlpsol/IPOPT options, e.g. ``{"ipopt.max_iter": 20}``.
 
+    Returns
+    -------
+    SplineResult
+        The poses, twists and accelerations at the N + 1 grid times, J (``cost``) and IPOPT's
+        ``stats``. IPOPT runs to a KKT error of 1e-11; ``stats["status"]`` may also be
+        ``"Solved_To_Acceptable_Level"`` (KKT error below 1e-9 but stalled, e.g. data within
+        1e-6 of a rotation by pi).
+
+    Raises
+    ------
+    ValueError
+        Bad input (shapes, non-finite numbers, a non-orthonormal rotation, T <= 0).
+    SolveError
+        IPOPT did not converge.
+
+    Examples
+    --------
     >>> import numpy as np
     >>> from symse3 import se3
     >>> res = solve_spline(np.eye(4), np.zeros(6), se3.exp([0, 0, 1.0, 1.0, 0, 0]), np.zeros(6))

@@ -263,54 +263,84 @@ def simulate(robot=None, reference=None, controller: str = "workspace-dynamic", 
              posture: str = "fixed", record_every: int = 1) -> SimResult:
     """Simulate the robot in closed loop with one of the controllers (Sections 4.2, 5, 6.3).
 
-    Parameters (all defaulted to the paper setting: ``simulate()`` runs it)
+    All parameters default to the paper setting: ``simulate()`` runs it.
+
+    Parameters
     ----------
-    robot : symse3.robot.Robot; default the mobile manipulator.
-    reference : a casteljau Curve (or a SampledCurve with reference_mode="sampled"), or any
+    robot
+        A symse3.robot.Robot; default the mobile manipulator.
+    reference
+        A casteljau Curve (or a SampledCurve with reference_mode="sampled"), or any
         curve with ``t0``, ``T``, ``evaluate`` and ``twist`` (e.g. ``ocp.RobotMotion.curve``,
         whose ``joints`` then also give the joint controller's reference); default
         :func:`paper_reference` (a De Casteljau cubic like Figure 2's, T = 6 s, from fk of
         :data:`PAPER_Q0`).
-    controller : "workspace-pinv", "workspace-dynamic" or "joint".
-    q0, dq0 : initial true joints and rates. Defaults: ``q_reference0 + PAPER_INITIAL_ERROR``
+    controller
+        "workspace-pinv", "workspace-dynamic" or "joint".
+    q0, dq0
+        Initial true joints and rates. Defaults: ``q_reference0 + PAPER_INITIAL_ERROR``
         for the default reference (an initial error of 17.2 deg and 5.7 cm), and
         ``dq0 = J^#(q0) X_r(0)`` (W = diag(M(q0))): the end effector starts with the reference
         twist (joint controller: dq0 = dq_r(0) of the IK, the same end-effector twist plus the
         IK's self-motion).
-    duration : seconds (default: the reference's duration; longer only if it ends at rest).
-    dt : the step (controller period and RK4 step), default 1 ms.
-    gains, disturbances : :class:`Gains`, :class:`Disturbances` (defaults: tuned gains, none).
-    weighting : the pseudoinverse weight (symse3.control.WEIGHTINGS), default W = diag(M(q)).
-    hold : "zoh" (controller held over each step) or "continuous" (at every RK4 stage).
-    reference_mode : "exact" or "sampled" (:func:`reference_table`); "continuous" needs "exact".
-    q_reference0 : the configuration at the reference's start (the IK's start for the joint
+    duration
+        Seconds (default: the reference's duration; longer only if it ends at rest).
+    dt
+        The step (controller period and RK4 step), default 1 ms.
+    gains, disturbances
+        :class:`Gains`, :class:`Disturbances` (defaults: tuned gains, none).
+    weighting
+        The pseudoinverse weight (symse3.control.WEIGHTINGS), default W = diag(M(q)).
+    hold
+        "zoh" (controller held over each step) or "continuous" (at every RK4 stage).
+    reference_mode
+        "exact" or "sampled" (:func:`reference_table`); "continuous" needs "exact".
+    q_reference0
+        The configuration at the reference's start (the IK's start for the joint
         controller, the default posture); default PAPER_Q0 for the default reference, else q0.
-    ik_options : options of symse3.ik.track for the joint controller's reference (its
+    ik_options
+        Options of symse3.ik.track for the joint controller's reference (its
         ``compiled`` defaults to this call's).
-    compiled : run the generated C (default) or CasADi's virtual machine.
-    limits : the plant's physical limits: True (default; :class:`PlantLimits`: hard stops at the
+    compiled
+        Run the generated C (default) or CasADi's virtual machine.
+    limits
+        The plant's physical limits: True (default; :class:`PlantLimits`: hard stops at the
         joint limits, actuators saturating at the effort limits), False (none: the paper's ideal
         plant), or a :class:`PlantLimits`.
-    limit_handling : the controllers' (symse3.control.Limits: torque saturation, joint-limit
+    limit_handling
+        The controllers' (symse3.control.Limits: torque saturation, joint-limit
         term in the null space, damped pseudoinverse; default all on; ``Limits.off()``: none).
-    posture : the workspace controllers' null-space posture: "fixed" (``gains.q_nominal``,
+    posture
+        The workspace controllers' null-space posture: "fixed" (``gains.q_nominal``,
         default) or "reference" (the reference's own joints, e.g. those of
         ``ocp.RobotMotion.curve``: the redundancy follows them, with their rates and
         accelerations fed forward in the null space, and dq0 defaults to their rates; the
         default limit handling then has no joint-limit term, which would push the robot off
         a trajectory that rides a limit).
-    plant : "symse3" (the generated RK4 plant) or "mujoco" (the same generated controller at
+    plant
+        "symse3" (the generated RK4 plant) or "mujoco" (the same generated controller at
         the same rate driving MuJoCo's RK4 on :func:`symse3.robot.to_mjcf`'s model, with
         MuJoCo's own joint limits and actuator ranges when ``limits`` is on;
         symse3.sim_mujoco).
-    record_every : keep every k-th state (and the last) in the result, default 1 (all). The
+    record_every
+        Keep every k-th state (and the last) in the result, default 1 (all). The
         generated plant runs in chunks (symse3.sim_run): its memory is that of the kept result
         plus a constant, so an hour at 1 kHz with ``record_every=10`` needs a few hundred MB
         (the peaks and statistics of the result are then those of the kept steps; the joint
         controller's IK reference, and MuJoCo's whole reference table, are held for all steps).
 
-    Returns a :class:`SimResult`. Raises ValueError for bad input or a non-finite simulation.
 
+    Returns
+    -------
+    SimResult
+
+    Raises
+    ------
+    ValueError
+        Bad input or a non-finite simulation.
+
+    Examples
+    --------
     >>> res = simulate(controller="workspace-dynamic", duration=0.5, compiled=False)
     >>> bool(res.pose_error_translation[-1] < 0.5 * res.pose_error_translation[0])
     True

@@ -133,16 +133,42 @@ def _actuators(robot, saturation, lag) -> list[str]:
 def to_mjcf(robot, path=None, *, limits: bool = True, saturation: bool | None = None,
             actuator_lag=None, timestep: float = 1e-3,
             stop_time_constant: float = limit_models.STOP_TIME_CONSTANT):
-    """The MJCF model of ``robot`` (module docstring): written to ``path`` (returned) or, with
-    ``path=None``, returned as a string.
+    """The MJCF model of ``robot`` (module docstring). Contacts are off and no geometry is
+    written; joint damping and Coulomb friction are written as ``damping`` and
+    ``frictionloss``.
 
-    ``limits``: the joints' ranges as MuJoCo joint limits (soft constraints of time constant
-    ``stop_time_constant``, critically damped), and (``saturation``, default = ``limits``) the
-    effort limits as the motors' force ranges. ``actuator_lag``: per joint, the time constant of
-    a first-order lag of the actuator (MuJoCo's ``filter`` dynamics, 0: none; the base lag of
-    symse3.sim.Disturbances). ``timestep``: the step of the RK4 integrator. Contacts are off and
-    no geometry is written. Raises ValueError for a body MuJoCo cannot accept (a massless last
-    link, a mass without inertia, a non-physical inertia) or a tip frame on a folded joint.
+    Parameters
+    ----------
+    robot : symse3.robot.Robot
+    path : str or Path, optional
+        Where to write the model; None: return it as a string.
+    limits : bool
+        The joints' ranges as MuJoCo joint limits (soft constraints of time constant
+        ``stop_time_constant``, critically damped).
+    saturation : bool, optional
+        The effort limits as the motors' force ranges; default ``limits``.
+    actuator_lag : (n,) array, optional
+        Per joint, the time constant of a first-order lag of the actuator (MuJoCo's ``filter``
+        dynamics, 0: none; the base lag of symse3.sim.Disturbances).
+    timestep : float
+        The step of the RK4 integrator (s).
+    stop_time_constant : float
+        The joint limits' time constant (s).
+
+    Returns
+    -------
+    str or Path
+        The MJCF text, or ``path``.
+
+    Raises
+    ------
+    ValueError
+        A body MuJoCo cannot accept (a massless last link, a mass without inertia, a
+        principal moment at or below MuJoCo's 1e-15, a non-physical inertia), named by its
+        joint, or a tip frame on a folded joint; bad arguments.
+
+    Examples
+    --------
 
     >>> from symse3.robot import mobile_manipulator
     >>> text = to_mjcf(mobile_manipulator())

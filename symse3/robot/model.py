@@ -124,31 +124,52 @@ class Robot:
         """Load a robot from a URDF file through Pinocchio: the chain from the root to
         ``tip_frame``, every other joint locked (docs/robot.md).
 
-        ``tip_frame`` names the end-effector frame (a link, or a fixed or moving joint, of the
-        URDF). The model is the kinematic path from the URDF's root to it (the paper's chain,
-        Section 5); every moving joint off that path is locked at its value in ``locked`` (dict
-        joint name -> value), by default its neutral value (0 clamped into its limits), its
-        subtree's inertia carried by the link it hangs from: Pinocchio's ``buildReducedModel``
-        of the full URDF. Naming a joint of the path in ``locked`` locks it too. A mimic joint
-        follows its master (locked with it); one whose master is free is refused.
-
-        ``base="planar"`` adds the holonomic base of the paper's Nomad XR4000 (Section 5) under
-        the URDF's root: ``base_x``, ``base_y`` (prismatic), ``base_yaw`` (revolute about z),
-        unbounded, before the URDF's joints; the base body is the URDF's root link (its inertia,
-        with everything fixed or locked to it) plus ``base_inertia`` = (mass, com (3), 3x3
-        inertia about the com) if given, in the root link's frame. A URDF ``planar`` root joint
-        is read as the same three joints; a ``floating`` joint is refused (not in scope).
-
-        ``armature``: the reflected motor inertia per free joint, a sequence in ``joint_names``
-        order or a dict name -> value (default: zeros); ``gravity``: the world-frame vector.
-        ``friction``: keep the joints' ``<dynamics damping friction>`` (docs/robot.md: the
-        simulator's plant and ``to_mjcf`` then include them); by default they are set to zero,
-        as before, since the controllers here do not compensate friction
-        (:meth:`with_friction` sets them on any robot).
+        The model is the kinematic path from the URDF's root to the tip (the paper's chain,
+        Section 5); every moving joint off that path is locked, its subtree's inertia carried
+        by the link it hangs from (Pinocchio's ``buildReducedModel`` of the full URDF). A mimic
+        joint follows its master (locked with it); one whose master is free is refused.
         Supported joints: revolute, continuous, prismatic (any axis) and fixed (merged into
-        their parent link). Raises ValueError, naming the reason and the way out, for a missing
-        file, a closed loop, an unsupported joint, an unknown frame or joint name, a locked
-        value outside the limits, or a chain with no free joint.
+        their parent link).
+
+        Parameters
+        ----------
+        path : str or Path
+            The URDF file.
+        tip_frame : str
+            The end-effector frame: a link, or a fixed or moving joint, of the URDF.
+        locked : dict, optional
+            Joint name -> value for the joints off the path (default: their neutral value, 0
+            clamped into their limits); naming a joint of the path locks it too.
+        base : {None, "planar"}
+            ``"planar"`` adds the holonomic base of the paper's Nomad XR4000 (Section 5) under
+            the URDF's root: ``base_x``, ``base_y`` (prismatic), ``base_yaw`` (revolute about
+            z), unbounded, before the URDF's joints; its body is the URDF's root link with
+            everything fixed or locked to it. A URDF ``planar`` root joint is read as the same
+            three joints; a ``floating`` joint is refused (not in scope).
+        base_inertia : tuple, optional
+            (mass, com (3), 3x3 inertia about the com) added to the base body, in the root
+            link's frame.
+        armature : sequence or dict, optional
+            The reflected motor inertia per free joint, in ``joint_names`` order or name ->
+            value (default: zeros).
+        gravity : (3,) array
+            The world-frame gravity vector.
+        friction : bool
+            Keep the joints' ``<dynamics damping friction>`` (the simulator's plant and
+            ``to_mjcf`` then include them); by default they are set to zero, as before, since
+            the controllers here do not compensate friction unless asked
+            (:meth:`with_friction` sets them on any robot).
+
+        Returns
+        -------
+        Robot
+
+        Raises
+        ------
+        ValueError
+            Naming the reason and the way out: a missing file, a closed loop, an unsupported
+            joint, an unknown frame or joint name, a locked value outside the limits, a chain
+            with no free joint, bad gravity or armature.
         """
         g = np.asarray(gravity, dtype=float).reshape(-1)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
