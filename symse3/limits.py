@@ -182,7 +182,8 @@ def _per_joint(x, n, name, default=None):
 
 @dataclass(frozen=True)
 class Limits:
-    """The limit handling of the controllers (docs/control.md#limits), all run-time values.
+    """The limit handling of the controllers, all run-time values
+    (docs/control.md#limits-saturation-joint-limits-singularities).
 
     ``saturate``: clip the commanded torque to the effort limits ``tau_max`` (default
     :func:`symse3.limits.effort_limits` of the robot; the unclipped torque stays available).

@@ -25,6 +25,7 @@ import shlex
 import shutil
 import subprocess
 import sys
+import unicodedata
 from pathlib import Path
 
 import pytest
@@ -152,6 +153,27 @@ def _compile_and_run_c(page: Path, program: str, folder: Path) -> None:
     assert proc.returncode == 0, f"{page.name}: C program does not compile:\n{proc.stderr[-4000:]}"
     run = subprocess.run([str(exe)], capture_output=True, text=True, timeout=120, cwd=folder)
     assert run.returncode == 0, f"{page.name}: C program failed:\n{run.stdout}\n{run.stderr}"
+
+
+def _slug(heading: str) -> str:
+    """The anchor Python-Markdown's table of contents gives a heading (its default slugify)."""
+    text = unicodedata.normalize("NFKD", heading).encode("ascii", "ignore").decode()
+    return re.sub(r"[-\s]+", "-", re.sub(r"[^\w\s-]", "", text).strip().lower())
+
+
+def test_every_page_a_docstring_names_exists():
+    """Each ``docs/<page>.md`` or ``docs/<page>.md#anchor`` that the package's source mentions
+    (the API pages turn them into links) is a page of the site, and the anchor one of its
+    headings."""
+    mentions = set()
+    for path in [*ROOT.joinpath("symse3").rglob("*.py"), *ROOT.joinpath("ocp").rglob("*.py")]:
+        mentions |= set(re.findall(r"docs/([\w/-]+\.md)(?:#([\w-]+))?", path.read_text()))
+    assert len(mentions) > 10
+    for page, anchor in sorted(mentions):
+        assert (DOCS / page).is_file(), page
+        if anchor:
+            headings = re.findall(r"^#+ (.+)$", (DOCS / page).read_text(), flags=re.M)
+            assert anchor in {_slug(h) for h in headings}, f"{page}#{anchor}"
 
 
 def test_mkdocs_build_strict(tmp_path):

@@ -11,7 +11,9 @@ output as link references, so before mkdocstrings renders a docstring this exten
   ``:obj:``) into inline code,
 * keeps reST simple tables (``====  ====`` borders) as preformatted text,
 * turns a reST literal-block marker (a paragraph ending in ``::`` followed by an indented block)
-  into a colon and a fenced block.
+  into a colon and a fenced block,
+* makes a mention of a documentation page (``docs/robot.md``, ``docs/control.md#limits``) a link
+  to it (the API pages are one folder down: ``../robot.md``).
 
 It changes only what the documentation site shows; the source and its doctests are untouched.
 Loaded from ``mkdocs.yml`` (``extensions: [docs/_griffe/doctest_fences.py]``).
@@ -25,6 +27,15 @@ import griffe
 
 _TABLE_BORDER = re.compile(r"^\s*=+(\s+=+)+\s*$")
 _ROLE = re.compile(r":(?:py:)?(?:func|class|meth|mod|attr|data|obj|exc):`~?([^`]+)`")
+#: "docs/<page>.md" or "docs/<page>.md#anchor", not inside code or an existing link
+_PAGE = re.compile(r"(?<!\]\()(?<![`\[/\w])docs/([\w/-]+\.md(?:#[\w-]+)?)")
+
+
+def _prose(line: str) -> str:
+    """A prose line with its reST roles as code and its page mentions as links (outside its
+    inline code spans)."""
+    parts = re.split(r"(`+[^`]*`+)", _ROLE.sub(r"`\1`", line))
+    return "".join(p if p.startswith("`") else _PAGE.sub(r"[docs/\1](../\1)", p) for p in parts)
 
 
 def _fence(lines, i, out, lang, trailing_blank):
@@ -80,7 +91,7 @@ def fence(text: str) -> str:
             base = _indent(line)
             if j < len(lines) and _indent(lines[j]) > base:
                 head = line.rstrip()[:-1]  # "Examples::" -> "Examples:"
-                out += [_ROLE.sub(r"`\1`", head), ""]
+                out += [_prose(head), ""]
                 block_indent = _indent(lines[j])
                 block = []
                 k = j
@@ -93,7 +104,7 @@ def fence(text: str) -> str:
                 out += [pad + "```text", *[pad + b if b else "" for b in block], pad + "```", ""]
                 i = k
                 continue
-        out.append(_ROLE.sub(r"`\1`", line))
+        out.append(_prose(line))
         i += 1
     return "\n".join(out)
 

@@ -75,7 +75,7 @@ PUMA560_CORKE = (
            33e-6, 76.686, (-266.0, 266.0)),
 )
 
-# --- Physical corrections of Corke's table (docs/robot.md#physical-corrections) ------------------
+# --- Physical corrections of Corke's table (docs/robot.md#physical-corrections-of-corkes-table)
 #: Link 1: mass 0 with principal moments (0, 0.35, 0) is no rigid body (a body with inertia has
 #: mass; MuJoCo refuses it). Corrected to a 1 g point on the joint-1 axis with moments
 #: (0.175, 0.35, 0.175), the smallest that make a rigid body with Iyy = 0.35 (a thin disc). Link 1
