@@ -218,6 +218,18 @@ class Planner:
         The weight of the augmented term of the terminal constraints (scaled by N / T).
     recentre : float
         How far (rad or m) a node may drift from its chart centre before the charts move.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from symse3 import se3
+    >>> planner = Planner(N=64)
+    >>> goal = se3.exp([0.0, 0.0, 1.0, 1.0, 0.0, 0.0])
+    >>> first = planner.solve(np.eye(4), np.zeros(6), goal, np.zeros(6), T=1.0)
+    >>> again = planner.solve(np.eye(4), np.zeros(6), goal @ se3.exp([0, 0, 0, 0.01, 0, 0]),
+    ...                       np.zeros(6), T=1.0)
+    >>> first.stats["solver"], again.stats["chord_steps"] > 0, again.poses.shape
+    ('riccati', True, (65, 4, 4))
     """
 
     def __init__(self, N: int = 64, metric=None, tol: float = 1e-9, max_iter: int = 20,

@@ -365,6 +365,19 @@ def solve_robot_motion(robot, q0, gf, T: float, *, N: int = 60, Xf=None, dq0=Non
         IPOPT did not converge (with its ``status`` and last iterate), e.g. for a task the
         limits make infeasible; a goal beyond the tip's reach (:func:`check_reach`) is refused
         so at once, without solving (``"Unreachable_Goal"``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from symse3 import se3, sim
+    >>> from symse3.robot import mobile_manipulator
+    >>> robot = mobile_manipulator()
+    >>> goal = robot.fk(sim.PAPER_Q0) @ se3.exp([0.0, 0.0, 0.3, 0.2, 0.1, 0.0])
+    >>> motion = solve_robot_motion(robot, sim.PAPER_Q0, goal, 3.0, N=20)
+    >>> motion.stats["status"], bool(min(m.min() for m in motion.margins.values()) > -1e-6)
+    ('Solve_Succeeded', True)
+    >>> bool(np.abs(robot.fk(motion.q[-1]) - goal).max() < 1e-9)
+    True
     """
     q0, dq0, gf, Xf, T, eps = _check_inputs(robot, q0, gf, T, Xf, dq0, regularization)
     N = _check_N(N)

@@ -63,6 +63,18 @@ class RobotPlanner:
         compiles nothing), the horizon loop in CasADi's virtual machine; True: the whole
         iteration generated to C for this N (minutes of gcc and an 11 MB source for the paper
         robot, per N), the same iterates, a warm re-solve about 1.1x faster (docs/ocp.md).
+
+    Examples
+    --------
+    >>> from symse3 import se3, sim
+    >>> from symse3.robot import mobile_manipulator
+    >>> robot = mobile_manipulator()
+    >>> planner = RobotPlanner(robot, N=60)
+    >>> goal = robot.fk(sim.PAPER_Q0) @ se3.exp([0.0, 0.0, 0.3, 0.2, 0.1, 0.0])
+    >>> planner.solve(sim.PAPER_Q0, goal, 3.0).stats["solver"]
+    'ipopt'
+    >>> planner.solve(sim.PAPER_Q0, goal @ se3.exp([0, 0, 0, 0.01, 0, 0]), 3.0).stats["solver"]
+    'interior-point'
     """
 
     def __init__(self, robot, N: int = 60, metric=None, limits: bool = True,

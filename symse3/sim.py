@@ -111,6 +111,38 @@ def reference_table(robot, curve, times, mode: str = "exact", joint=None) -> np.
     ``dX_r = (V_k - V_{k-1}) / dt`` (a central difference at t_k, as V_k is the mean twist over
     [t_k, t_k+1]; forward at k = 0; the last column repeats V_{K-1}). ``joint``: optional
     (q_r, dq_r, ddq_r) arrays (len(times), n) for the joint controller.
+
+    Parameters
+    ----------
+    robot : symse3.robot.Robot
+    curve
+        The reference curve (a casteljau Curve, or a SampledCurve for "sampled").
+    times : (K,) array
+        The sample times (uniform for "sampled").
+    mode : {"exact", "sampled"}
+    joint : tuple of three (K, n) arrays, optional
+        The joint reference (q_r, dq_r, ddq_r).
+
+    Returns
+    -------
+    (16 + 12 + 3 n, K) array
+        One column per time: g_r (column-major), X_r, dX_r, then q_r, dq_r, ddq_r (zeros
+        without ``joint``).
+
+    Raises
+    ------
+    ValueError
+        An unknown mode, or times that are not uniform for "sampled".
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from symse3.robot import mobile_manipulator
+    >>> robot = mobile_manipulator()
+    >>> ref = paper_reference(robot)
+    >>> table = reference_table(robot, ref, np.linspace(0.0, ref.T, 7))
+    >>> table.shape, bool(np.allclose(table[:16, 0].reshape(4, 4, order="F"), ref.pose(0.0)))
+    ((55, 7), True)
     """
     if mode not in REFERENCE_MODES:
         raise ValueError(f"reference_mode: expected one of {REFERENCE_MODES}, got {mode!r}")

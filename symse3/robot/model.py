@@ -170,6 +170,13 @@ class Robot:
             Naming the reason and the way out: a missing file, a closed loop, an unsupported
             joint, an unknown frame or joint name, a locked value outside the limits, a chain
             with no free joint, bad gravity or armature.
+
+        Examples
+        --------
+        >>> from symse3.robot import URDF_PATH
+        >>> robot = Robot.from_urdf(URDF_PATH, "ee")
+        >>> robot.nq, robot.joint_names[:3], robot.fk(robot.random_configurations(1, 0)[0]).shape
+        (9, ('base_x', 'base_y', 'base_yaw'), (4, 4))
         """
         g = np.asarray(gravity, dtype=float).reshape(-1)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
