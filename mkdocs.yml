@@ -95,6 +95,7 @@ nav:
       - symse3.sim_run: api/sim_run.md
       - symse3.limits: api/limits.md
       - symse3.sim_mujoco: api/sim_mujoco.md
+      - symse3.replay: api/replay.md
       - symse3.codegen: api/codegen.md
       - symse3.cfunction: api/cfunction.md
       - symse3.codegen_robot: api/codegen_robot.md

@@ -273,6 +273,18 @@ def nominal_figure(structure: str, out: Path, stem: str, title: str,
     return save(fig, out, stem) + [json_path]
 
 
+def replay_nominal(structure: str, out: Path, stem: str, quick: bool = False) -> Path:
+    """The nominal motion as an offline interactive 3D replay (symse3.replay): the robot, the
+    end-effector reference, its end as the goal."""
+    from symse3 import replay
+
+    res = nominal_motion(structure, quick)
+    return replay.replay(mobile_manipulator(), res.times, res.q, out / f"{stem}_replay.html",
+                         reference=res.reference, goal=res.reference[-1],
+                         title=f"Figure {7 if structure == 'double_geodesic' else 8}: nominal "
+                         f"motion ({LABELS[structure]}), an interactive replay")
+
+
 def animate(structure: str, out: Path, stem: str, frames: int = 40, quick: bool = False,
             dpi: int = 80) -> Path:
     """A GIF of the nominal motion, ``frames`` frames at 8 per second, each drawn once (a

@@ -4,7 +4,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from symse3.figures._robot_draw import NOMINAL_NUMBERS, animate, nominal_claims, nominal_figure
+from symse3.figures._robot_draw import (
+    NOMINAL_NUMBERS,
+    animate,
+    nominal_claims,
+    nominal_figure,
+    replay_nominal,
+)
 from symse3.report import Claim
 
 CAPTION = """
@@ -33,7 +39,8 @@ FIGURES = {
     "fig07_nominal_dg.gif": (
         "The same motion as an animation: the robot, the end-effector reference and the base "
         "path so far, 40 frames over the 6 s played at 8 per second. Look for the base and the "
-        "arm sharing the motion while the end effector stays on the straight reference."),
+        "arm sharing the motion while the end effector stays on the straight reference. The "
+        "same motion in 3D, to turn, zoom and scrub through: fig07_nominal_dg_replay.html."),
 }
 
 
@@ -51,4 +58,4 @@ def make(out: Path, quick: bool = False) -> list[Path]:
                            "Figure 7 - nominal motion, double-geodesic metric", quick)
     gif = animate("double_geodesic", out, "fig07_nominal_dg", frames=16 if quick else 40,
                   quick=quick)
-    return paths + [gif]
+    return paths + [gif, replay_nominal("double_geodesic", out, "fig07_nominal_dg", quick)]

@@ -4,7 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from symse3.figures._robot_draw import NOMINAL_NUMBERS, nominal_claims, nominal_figure
+from symse3.figures._robot_draw import (
+    NOMINAL_NUMBERS,
+    nominal_claims,
+    nominal_figure,
+    replay_nominal,
+)
 
 CAPTION = """
 Paper: the nominal motion of the robot for the same boundary data as Figure 7 but with the
@@ -22,7 +27,8 @@ FIGURES = {
         "The same boundary data as Figure 7 with the Ad-invariant (screw) metric. Look for: (a) "
         "the end-effector path is now curved (the screw geodesics couple the rotation into the "
         "translation); (b) the two structures' base paths (this one solid, Figure 7's dashed) and "
-        "their largest distance; (d) the condition number, lower with the objective."),
+        "their largest distance; (d) the condition number, lower with the objective. The motion "
+        "in 3D, to turn, zoom and scrub through: fig08_nominal_ad_replay.html."),
 }
 
 
@@ -31,5 +37,6 @@ CLAIMS = nominal_claims("fig08_nominal_ad", "Figure 8")
 
 
 def make(out: Path, quick: bool = False) -> list[Path]:
-    return nominal_figure("screw", out, "fig08_nominal_ad",
-                          "Figure 8 - nominal motion, Ad-invariant metric", quick)
+    return [*nominal_figure("screw", out, "fig08_nominal_ad",
+                            "Figure 8 - nominal motion, Ad-invariant metric", quick),
+            replay_nominal("screw", out, "fig08_nominal_ad", quick)]

@@ -43,7 +43,8 @@ FIGURES = {
         "The Franka Panda on a holonomic base under the workspace controller (Prop. 3) from an "
         "initial error of 22 deg and 17 cm. Look for: (a) the base carrying the arm about a metre "
         "while the end effector follows the reference; (b) the end-effector paths seen from the "
-        "side; (c) the error falling below 1 % of its initial value within 2 s (log scale)."),
+        "side; (c) the error falling below 1 % of its initial value within 2 s (log scale). The "
+        "run in 3D, to turn, zoom and scrub through: fig_panda_mobile_base_replay.html."),
 }
 
 
@@ -153,4 +154,4 @@ def make(out: Path, quick: bool = False) -> list[Path]:
     key = {f"{STEM}_{k}": v for k, v in numbers(res).items()}
     path = out / f"{STEM}.json"
     path.write_text(json.dumps(key, indent=1))
-    return [*save(_plot(res), out, STEM), path]
+    return [*save(_plot(res), out, STEM), path, res.replay(out / f"{STEM}_replay.html")]

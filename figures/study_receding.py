@@ -44,7 +44,8 @@ FIGURES = {
         "for: left, the end effector's path (optimal planner solid, De Casteljau dashed) closing "
         "on the goal's circle; middle, the distance to the goal falling to millimetres; right, "
         "the distribution of re-solve times inside the loop against the 20 ms period (red line): "
-        "the curve should reach 1 before the line."),
+        "the curve should reach 1 before the line. The optimal planner's run in 3D (the goal's "
+        "circle orange, the end effector blue): study_receding_replay.html."),
 }
 
 
@@ -170,4 +171,17 @@ def make(out: Path, quick: bool = False) -> list[Path]:
                         f"{np.degrees(r['angle'][-1]):.4g}", f"{r['J']:.6g}",
                         f"{np.median(warm):.4g}", f"{warm.max():.4g}",
                         f"{1e3 * r['plan_seconds'][0]:.4g}"])
-    return [out / "study_receding.json", table, *_figure(results, out)]
+    return [out / "study_receding.json", table, *_figure(results, out), _replay(results, out)]
+
+
+def _replay(results, out: Path) -> Path:
+    """The optimal planner's run (M_dg) in 3D: the robot, its end-effector path, the goal's
+    circle and its last pose."""
+    from symse3 import replay
+    from symse3.robot import mobile_manipulator
+
+    r = results[("M_dg", "ocp")]
+    return replay.replay(mobile_manipulator(), r["times"], r["q"], out / f"{STEM}_replay.html",
+                         reference=r["goal"], executed=r["ee"], goal=r["goal"][-1],
+                         title="Receding horizon: the end effector chasing a goal on a circle "
+                         "(optimal planner, M_dg), an interactive replay")

@@ -104,6 +104,21 @@ class RobotMotion:
         """The end-effector curve ``fk(q(t))`` (pose, twist, acceleration at any t)."""
         return self.trajectory
 
+    def replay(self, path, fps: int = 30, **options):
+        """This motion as an offline interactive 3D replay (:func:`symse3.replay.replay`): the
+        continuous trajectory sampled at ``fps``, its end-effector path and its goal.
+        ``options``: those of :func:`symse3.replay.replay`. Returns the path."""
+        from symse3.replay import replay
+
+        t = np.linspace(self.times[0], self.times[-1],
+                        int(round((self.times[-1] - self.times[0]) * fps)) + 1)
+        q = self.trajectory.joints(t)[0]
+        ee = self.trajectory.evaluate(t)[0]
+        options = {"reference": ee, "goal": ee[-1], "fps": fps,
+                   "title": f"{self.trajectory.robot.name}: optimal motion, J = {self.J:.4g}",
+                   **options}
+        return replay(self.trajectory.robot, t, q, path, **options)
+
 
 # ----------------------------------------------------------------------------- the NLP
 

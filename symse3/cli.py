@@ -277,7 +277,8 @@ def parser() -> argparse.ArgumentParser:
         formatter_class=raw,
     )
     p.add_argument("--version", action="version", version=f"symse3 {__version__}")
-    sub = p.add_subparsers(dest="command", required=True, metavar="{reproduce,bench,codegen}")
+    sub = p.add_subparsers(dest="command", required=True,
+                           metavar="{reproduce,bench,codegen,replay}")
 
     r = sub.add_parser("reproduce", help="make every figure and study of the paper, and the report",
                        description=_REPRODUCE_HELP, formatter_class=raw,
@@ -319,7 +320,34 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--out", default="generated", metavar="DIR",
                    help="output folder (default: ./generated)")
     c.set_defaults(run=_codegen)
+
+    v = sub.add_parser("replay", help="simulate the paper's run and write it as a 3D replay",
+                       description="Simulate the paper's closed loop (symse3.sim.simulate) and "
+                       "write it as one self-contained HTML file: the robot in 3D, the reference "
+                       "and executed end-effector paths, play/pause, a time slider and the "
+                       "speed (MeshCat's viewer, offline).", formatter_class=raw,
+                       epilog="examples:\n  symse3 replay paper.html\n"
+                       "  symse3 replay --controller joint --friction joint.html")
+    v.add_argument("out", metavar="OUT.html", help="the file to write")
+    v.add_argument("--controller", default="workspace-dynamic",
+                   choices=["workspace-dynamic", "workspace-pinv", "joint"])
+    v.add_argument("--plant", default="symse3", choices=["symse3", "mujoco"])
+    v.add_argument("--friction", action="store_true",
+                   help="Corke's joint friction on the arm (mobile_manipulator(friction=True))")
+    v.add_argument("--duration", type=float, metavar="S", help="seconds (default: 6)")
+    v.set_defaults(run=_replay)
     return p
+
+
+def _replay(args) -> int:
+    from symse3 import sim
+    from symse3.robot import mobile_manipulator
+
+    robot = mobile_manipulator(friction=args.friction)
+    result = sim.simulate(robot, controller=args.controller, plant=args.plant,
+                          duration=args.duration)
+    print(f"wrote {result.replay(args.out)}")
+    return 0
 
 
 def main(argv=None) -> int:

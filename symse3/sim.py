@@ -230,6 +230,18 @@ class SimResult:
     plant: str = "symse3"
     limits: object = None
     ik: object = None
+    robot: object = None
+
+    def replay(self, path, **options):
+        """This run as an offline interactive 3D replay (:func:`symse3.replay.replay`): the
+        robot, the reference and executed end-effector paths, the reference's end as the goal.
+        ``options``: those of :func:`symse3.replay.replay`. Returns the path."""
+        from symse3.replay import replay
+
+        options = {"reference": self.reference, "executed": self.ee, "goal": self.reference[-1],
+                   "title": f"{self.robot.name}: {self.controller} controller, {self.plant} plant",
+                   **options}
+        return replay(self.robot, self.times, self.q, path, **options)
 
     @property
     def real_time_factor(self) -> float:
@@ -501,7 +513,7 @@ def simulate(robot=None, reference=None, controller: str = "workspace-dynamic", 
         reference=at_states[:16].T.reshape(-1, 4, 4).transpose(0, 2, 1), drift=drift,
         wall_time=wall, controller=controller, dt=dt, params=p, tau_unclipped=Y[2 * n + 12:].T,
         limit_time=limit_time, limit_excursion=excursion, plant=plant, limits=plant_limits,
-        ik=ik_result)
+        ik=ik_result, robot=robot)
 
 
 def _plant_limits(limits_option) -> PlantLimits | None:
