@@ -40,7 +40,9 @@ FIGURES = {
         "left, the largest excess over the position, velocity and torque limits per task (points "
         "at the bottom are within the limits: every OCP point, not every De Casteljau one); "
         "middle, the cost of the De Casteljau pipelines relative to the OCP (negative only where "
-        "they leave the limits); right, the time to compute per task."),
+        "they leave the limits); right, the time to compute per task. The first task where De "
+        "Casteljau + IK leaves a limit, in 3D: study_robot_ocp_ik_replay.html (the IK's motion) "
+        "and study_robot_ocp_ocp_replay.html (the OCP's)."),
 }
 
 
@@ -140,4 +142,36 @@ def make(out: Path, quick: bool = False) -> list[Path]:
     numbers = {f"{STEM}: {k}": full[k] for k in KEY_NUMBERS}
     (out / "study_robot_ocp.json").write_text(json.dumps(numbers, indent=1))
     paths.append(out / "study_robot_ocp.json")
-    return paths + _figure(rows, out)
+    return paths + _figure(rows, out) + _replays(rows, out, quick)
+
+
+def _replays(rows, out: Path, quick: bool) -> list[Path]:
+    """The first task where De Casteljau + IK (double geodesic) leaves a limit and the OCP does
+    not, as two 3D replays: the IK's motion and the OCP's, each with the other's end-effector
+    path for comparison (none if no task is such)."""
+    from symse3 import casteljau, ik, replay
+    from symse3 import metric as _metric
+
+    tasks = robot_study.sample_tasks(N_QUICK if quick else N_TASKS, seed=SEED)
+    leaving = [r["case"] for r in rows
+               if max(r[f"double_geodesic_{k}_excess"] for k in ("position", "velocity",
+                                                                  "torque")) > 0
+               and r["ocp_status"] == "Solve_Succeeded"]
+    if not leaving:
+        return []
+    task = tasks[leaving[0]]
+    robot = robot_study._robot()
+    q0, gf, T = task["q0"], task["gf"], task["T"]
+    curve = casteljau.cubic(robot.fk(q0), np.zeros(6), gf, np.zeros(6), "double_geodesic", T)
+    res = ik.track(robot, curve, q0, T / robot_study.IK_STEPS, compiled=True)
+    motion, _ = robot_study._ocp(robot, task, N_GRID, _metric.double_geodesic())
+    t = np.linspace(0.0, T, int(round(30 * T)) + 1)
+    ocp_ee = motion.trajectory.evaluate(t)[0]
+    case = task["case"]
+    return [replay.replay(robot, res.times, res.q, out / f"{STEM}_ik_replay.html",
+                          reference=ocp_ee, executed=res.ee, goal=gf,
+                          title=f"Task {case}: De Casteljau + IK (blue; the OCP's path orange), "
+                          "leaving a joint limit"),
+            motion.replay(out / f"{STEM}_ocp_replay.html", executed=res.ee,
+                          title=f"Task {case}: the robot OCP (orange; De Casteljau + IK's path "
+                          "blue), within the limits")]

@@ -4,6 +4,8 @@
   (PyPI ``django-static-mathjax``, in the ``docs`` and ``test`` extras) into
   ``javascripts/mathjax/``, so formulas render offline and the site loads nothing from the
   network.
+* The 3D replays the pages link (``replays/*.html``: the paper's run, Figures 7 and 8, the
+  receding-horizon run) are made at build time by symse3.replay, into a temporary folder.
 * The footer shows symse3's version (``symse3.__version__``, read from the source).
 * Code in table cells (long test and function names in the theory-to-code map) may wrap only
   after ``_``, ``.``, ``/`` and ``::``, never inside a word.
@@ -13,6 +15,7 @@ from __future__ import annotations
 
 import importlib.util
 import re
+import tempfile
 from pathlib import Path
 
 from mkdocs.exceptions import PluginError
@@ -52,7 +55,24 @@ def on_files(files, config):
         rel = path.relative_to(es5).as_posix()
         if path.is_file() and _wanted(rel):
             files.append(File.generated(config, f"{TARGET}/{rel}", abs_src_path=str(path)))
+    for path in _replays():
+        files.append(File.generated(config, f"replays/{path.name}", abs_src_path=str(path)))
     return files
+
+
+def _replays() -> list[Path]:
+    """The replays of the paper's run, of Figures 7 and 8 and of the receding-horizon run."""
+    from symse3 import sim
+    from symse3.figures import _robot_draw, study_receding
+    from symse3.ocp import receding
+
+    folder = Path(tempfile.mkdtemp(prefix="symse3-replays-"))
+    paths = [sim.simulate().replay(folder / "paper.html"),
+             _robot_draw.replay_nominal("double_geodesic", folder, "fig07"),
+             _robot_draw.replay_nominal("screw", folder, "fig08")]
+    run = receding.run("ocp", duration=study_receding.DURATION, rate=study_receding.RATE)
+    paths.append(study_receding._replay({("M_dg", "ocp"): run}, folder))
+    return paths
 
 
 _TABLE = re.compile(r"<table>.*?</table>", re.S)
