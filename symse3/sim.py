@@ -230,18 +230,21 @@ class SimResult:
     plant: str = "symse3"
     limits: object = None
     ik: object = None
-    robot: object = None
 
-    def replay(self, path, **options):
+    def replay(self, path, robot=None, **options):
         """This run as an offline interactive 3D replay (:func:`symse3.replay.replay`): the
-        robot, the reference and executed end-effector paths, the reference's end as the goal.
-        ``options``: those of :func:`symse3.replay.replay`. Returns the path."""
+        robot (by default the one simulated), the reference and executed end-effector paths,
+        the reference's end as the goal. ``options``: those of :func:`symse3.replay.replay`.
+        Returns the path."""
         from symse3.replay import replay
 
+        robot = getattr(self, "_robot", None) if robot is None else robot
+        if robot is None:
+            raise ValueError("robot: this result does not know its robot; pass robot=")
         options = {"reference": self.reference, "executed": self.ee, "goal": self.reference[-1],
-                   "title": f"{self.robot.name}: {self.controller} controller, {self.plant} plant",
+                   "title": f"{robot.name}: {self.controller} controller, {self.plant} plant",
                    **options}
-        return replay(self.robot, self.times, self.q, path, **options)
+        return replay(robot, self.times, self.q, path, **options)
 
     @property
     def real_time_factor(self) -> float:
@@ -506,14 +509,16 @@ def simulate(robot=None, reference=None, controller: str = "workspace-dynamic", 
     drift = X[lay["drift"][0]].T
     ee = robot.fk(q)  # one map of fk over the kept states (cached per batch size)
     limit_time, excursion = _limit_statistics(robot, q, dt * record_every)
-    return SimResult(
+    result = SimResult(
         times=times[kept], q=q, dq=dqs, q_measured=q + drift, tau=Y[:n].T, tau_applied=Y[n:2 * n].T,
         f_ff=Y[2 * n:2 * n + 6].T, f_pd=Y[2 * n + 6:2 * n + 12].T, pose_error_angle=E[0],
         pose_error_translation=E[1], phi=E[2], ee=ee,
         reference=at_states[:16].T.reshape(-1, 4, 4).transpose(0, 2, 1), drift=drift,
         wall_time=wall, controller=controller, dt=dt, params=p, tau_unclipped=Y[2 * n + 12:].T,
         limit_time=limit_time, limit_excursion=excursion, plant=plant, limits=plant_limits,
-        ik=ik_result, robot=robot)
+        ik=ik_result)
+    result._robot = robot       # for replay(); not a field: asdict and == see the numbers only
+    return result
 
 
 def _plant_limits(limits_option) -> PlantLimits | None:

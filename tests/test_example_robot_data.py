@@ -133,7 +133,7 @@ def test_the_panda_figure_numbers(tmp_path):
     """The figure's run (the whole run: its generated C is the tutorial's): the error falls
     from 22 deg / 17 cm to below 1% within 2 s, to 1e-4 of it from 3 s on."""
     paths = run("fig_panda_mobile_base", tmp_path, quiet=True)
-    assert {p.suffix for p in paths} == {".png", ".pdf", ".json"}
+    assert {p.suffix for p in paths} == {".png", ".pdf", ".json", ".html"}   # html: replay
     n = json.loads(next(p for p in paths if p.suffix == ".json").read_text())
     key = "fig_panda_mobile_base_"
     assert n[key + "initial_error_deg"] > 20 and n[key + "initial_error_mm"] > 150

@@ -72,7 +72,7 @@ def test_an_optimal_motion_replays(tmp_path):
 def test_the_replay_plays_offline_in_chromium(run, page_file):
     playwright = pytest.importorskip("playwright.sync_api", reason="Playwright is in the test "
                                      "extra")
-    robot = run.robot
+    robot = run._robot
     outside, errors = [], []
     with playwright.sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
