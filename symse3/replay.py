@@ -1,8 +1,10 @@
 """See the robot move: a motion as one self-contained, offline HTML file (MeshCat's viewer).
 
 :func:`replay` writes any joint trajectory of a :class:`~symse3.robot.Robot` as an interactive
-3D scene: the robot drawn as simple shapes (a sphere at every joint, a cylinder from each joint
-to the next, a disc for a planar base), the end-effector paths (reference, executed) as lines, a
+3D scene: the robot drawn from its URDF's geometry (:mod:`symse3._replay_geometry`: its visual
+shapes and meshes, or its collision ones where those are smaller to embed) or, for a robot with
+none (the paper's), as simple shapes (a sphere at every joint, a cylinder from each joint to the
+next, a disc for a planar base), the end-effector paths (reference, executed) as lines, a
 goal frame as a triad, and an animation with MeshCat's controls (play, pause, reset, a time
 slider, the speed ``timeScale``). The viewer is the JavaScript of the ``meshcat`` package (the
 one Pinocchio's and Drake's visualisers use), inlined into the file, so nothing is loaded from
@@ -27,6 +29,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from symse3 import _replay_geometry as geometry
 from symse3.robot import algorithms as alg
 
 __all__ = ["replay", "viewer_script", "FPS"]
@@ -228,10 +231,17 @@ def replay(robot, times, q, path, *, reference=None, executed=None, goal=None,
     frames, qf = _resampled(times, q, int(fps))
     poses = _poses(robot, qf)
     commands = []
-    for i, body in enumerate(_body_shapes(robot, scale)):
-        for j, obj in enumerate(body):
-            commands.append({"type": "set_object", "path": f"{_ROOT}/body{i}/shape{j}",
-                             "object": obj})
+    from_urdf = geometry.shapes(robot)
+    if from_urdf:                # the model's own shapes on their bodies (-1: the root)
+        for j, (body, shape, pose) in enumerate(from_urdf):
+            where = "root" if body < 0 else f"body{body}"
+            commands.append({"type": "set_object", "path": f"{_ROOT}/{where}/shape{j}",
+                             "object": _mesh(shape, _COLORS["link"], pose)})
+    else:
+        for i, body in enumerate(_body_shapes(robot, scale)):
+            for j, obj in enumerate(body):
+                commands.append({"type": "set_object", "path": f"{_ROOT}/body{i}/shape{j}",
+                                 "object": obj})
     size = 6 * scale
     for name, curve in (("reference", reference), ("executed", executed)):
         if curve is not None:

@@ -124,3 +124,61 @@ def test_the_replay_plays_offline_in_chromium(run, page_file):
     from PIL import Image
     pixels = np.asarray(Image.open(io.BytesIO(shot)).convert("L"), dtype=float)
     assert pixels.std() > 10                                                     # not blank
+
+
+def test_a_urdfs_own_geometry_lands_on_its_links():
+    """The Panda of example-robot-data on a planar base: its URDF's collision meshes (its
+    visual ones are 11 MB of COLLADA), each on the body that carries its link, where
+    Pinocchio's forward kinematics puts the link's frame (its origin in the link included)."""
+    pytest.importorskip("pinocchio")
+    from symse3.figures import fig_panda_mobile_base
+
+    try:
+        robot = fig_panda_mobile_base.robot()
+    except ValueError as err:                      # example-robot-data is optional
+        pytest.skip(str(err))
+    import pinocchio as pin
+
+    from symse3 import _replay_geometry
+
+    shapes = _replay_geometry.shapes(robot)
+    assert sum(s["type"] == "BufferGeometry" for _, s, _ in shapes) >= 9  # links 0-7, hand
+    assert {b for b, _, _ in shapes} == set(range(2, robot.nq))  # the base body and the arm's
+    q = robot.random_configurations(1, 3)[0]
+    bodies = replay._poses(robot, q[None])[0]
+    model, data = robot.pin_model, robot.pin_model.createData()
+    pin.framesForwardKinematics(model, data, robot.pin_configuration(q))
+    links = [f"panda_link{k}" for k in range(8)] + ["panda_hand", "panda_leftfinger"]
+    for name in links:                  # each link's frame on its body, as Pinocchio has it
+        i = model.getFrameId(name)
+        body = robot.chain.body_of[int(model.frames[i].parentJoint)]
+        np.testing.assert_allclose(bodies[body] @ model.frames[i].placement.homogeneous,
+                                   data.oMf[i].homogeneous, rtol=0, atol=1e-12)
+
+
+def test_meshes_are_read_from_stl_and_obj(tmp_path):
+    """A tetrahedron written as binary STL, ASCII STL and OBJ (a quad face as two triangles)
+    reads back as the same triangle corners."""
+    import struct
+
+    from symse3._replay_geometry import read_mesh
+
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], dtype=np.float32)
+    faces = [(0, 2, 1), (0, 1, 3), (0, 3, 2), (1, 2, 3)]
+    corners = v[np.array(faces).ravel()]
+    binary = b"\0" * 80 + struct.pack("<I", len(faces)) + b"".join(
+        struct.pack("<12fH", 0, 0, 0, *v[list(f)].ravel(), 0) for f in faces)
+    (tmp_path / "b.stl").write_bytes(binary)
+    def facet(f):
+        return ("facet normal 0 0 0\nouter loop\n"
+                + "".join(f"vertex {a} {b} {c}\n" for a, b, c in v[list(f)])
+                + "endloop\nendfacet\n")
+
+    ascii_stl = "solid t\n" + "".join(facet(f) for f in faces) + "endsolid t\n"
+    (tmp_path / "a.stl").write_text(ascii_stl)
+    (tmp_path / "m.obj").write_text("".join(f"v {a} {b} {c}\n" for a, b, c in v)
+                                    + "".join(f"f {i + 1} {j + 1} {k + 1}\n" for i, j, k in faces))
+    for name in ("b.stl", "a.stl", "m.obj"):
+        np.testing.assert_array_equal(read_mesh(tmp_path / name), corners)
+    (tmp_path / "q.obj").write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n")
+    assert read_mesh(tmp_path / "q.obj").shape == (6, 3)

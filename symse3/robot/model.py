@@ -114,6 +114,8 @@ class Robot:
         self.friction = np.array([j.friction for j in chain.joints])
         #: whether the simulator's controllers cancel :meth:`friction_torque` (with_friction)
         self.friction_compensated = False
+        #: the URDF file the robot was read from (its geometry draws the 3D replays), or None
+        self.source = None
         self.gravity_vector = chain.gravity.copy()
         self._functions: dict[str, ca.Function] = {}
         self._frame_functions: dict[str, ca.Function] = {}
@@ -191,6 +193,7 @@ class Robot:
             chain = chain.with_armature(_armature(armature, names, reduction.locked))
         model.armature = np.array([j.armature for j in chain.joints])
         robot = cls(chain, model, tip_frame, reduction.locked)
+        robot.source = Path(path)
         return robot if friction else robot.with_friction(np.zeros(robot.nq), np.zeros(robot.nq))
 
     def __repr__(self) -> str:
@@ -386,6 +389,7 @@ class Robot:
         robot._functions = {k: f for k, f in self._functions.items() if k != "friction_torque"}
         robot.friction_compensated = bool(self.friction_compensated if compensated is None
                                           else compensated)
+        robot.source = self.source
         return robot
 
     def kinetic_energy(self, q, dq):
