@@ -147,19 +147,21 @@ def make(out: Path, quick: bool = False) -> list[Path]:
 
 def _replays(rows, out: Path, quick: bool) -> list[Path]:
     """The first task where De Casteljau + IK (double geodesic) leaves a limit and the OCP does
-    not, as two 3D replays: the IK's motion and the OCP's, each with the other's end-effector
-    path for comparison (none if no task is such)."""
-    from symse3 import casteljau, ik, replay
-    from symse3 import metric as _metric
-
+    not, as two 3D replays (:func:`replays_of_task`; none if no task is such)."""
     tasks = robot_study.sample_tasks(N_QUICK if quick else N_TASKS, seed=SEED)
     leaving = [r["case"] for r in rows
                if max(r[f"double_geodesic_{k}_excess"] for k in ("position", "velocity",
                                                                   "torque")) > 0
                and r["ocp_status"] == "Solve_Succeeded"]
-    if not leaving:
-        return []
-    task = tasks[leaving[0]]
+    return replays_of_task(tasks[leaving[0]], out) if leaving else []
+
+
+def replays_of_task(task: dict, out: Path) -> list[Path]:
+    """One task of the study as two 3D replays: De Casteljau + IK's motion (double geodesic)
+    and the robot OCP's, each with the other's end-effector path."""
+    from symse3 import casteljau, ik, replay
+    from symse3 import metric as _metric
+
     robot = robot_study._robot()
     q0, gf, T = task["q0"], task["gf"], task["T"]
     curve = casteljau.cubic(robot.fk(q0), np.zeros(6), gf, np.zeros(6), "double_geodesic", T)

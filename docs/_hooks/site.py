@@ -5,7 +5,10 @@
   ``javascripts/mathjax/``, so formulas render offline and the site loads nothing from the
   network.
 * The 3D replays the pages link (``replays/*.html``: the paper's run, Figures 7 and 8, the
-  receding-horizon run) are made at build time by symse3.replay, into a temporary folder.
+  receding-horizon run, the robot OCP study's first task, and the Panda on its base when
+  example-robot-data is installed) are made at build time by symse3.replay, into a temporary
+  folder; a page's ``<!-- replay: NAME | TEXT -->`` becomes a link to ``replays/NAME.html``
+  (or says which package the replay needs).
 * The footer shows symse3's version (``symse3.__version__``, read from the source).
 * Code in table cells (long test and function names in the theory-to-code map) may wrap only
   after ``_``, ``.``, ``/`` and ``::``, never inside a word.
@@ -60,11 +63,20 @@ def on_files(files, config):
     return files
 
 
+_MADE: set[str] = set()
+_MARKER = re.compile(r"<!-- replay: ([\w-]+) \| ([^>]+?) -->")
+
+
 def _replays() -> list[Path]:
-    """The replays of the paper's run, of Figures 7 and 8 and of the receding-horizon run."""
+    """The replays of the paper's run, Figures 7 and 8, the receding-horizon run, the robot
+    OCP study's first task (where De Casteljau + IK leaves a limit) and the Panda."""
     from symse3 import sim
-    from symse3.figures import _robot_draw, study_receding
-    from symse3.ocp import receding
+    from symse3.ocp import receding, robot_study
+
+    # the modules (symse3.figures also has attributes of these names)
+    _robot_draw, fig_panda_mobile_base, study_receding, robot_ocp = (
+        importlib.import_module(f"symse3.figures.{m}")
+        for m in ("_robot_draw", "fig_panda_mobile_base", "study_receding", "study_robot_ocp"))
 
     folder = Path(tempfile.mkdtemp(prefix="symse3-replays-"))
     paths = [sim.simulate().replay(folder / "paper.html"),
@@ -72,7 +84,30 @@ def _replays() -> list[Path]:
              _robot_draw.replay_nominal("screw", folder, "fig08")]
     run = receding.run("ocp", duration=study_receding.DURATION, rate=study_receding.RATE)
     paths.append(study_receding._replay({("M_dg", "ocp"): run}, folder))
+    task = robot_study.sample_tasks(robot_ocp.N_TASKS, seed=robot_ocp.SEED)[0]
+    paths += robot_ocp.replays_of_task(task, folder)
+    try:
+        panda = fig_panda_mobile_base.robot()
+    except ValueError:                       # example-robot-data is optional
+        panda = None
+    if panda is not None:
+        paths.append(fig_panda_mobile_base.run(panda).replay(folder / "panda.html"))
+    _MADE.clear()
+    _MADE.update(p.stem for p in paths)
     return paths
+
+
+def on_page_markdown(markdown, page, config, files):
+    """``<!-- replay: NAME | TEXT -->`` -> a link to the replay (module docstring)."""
+    up = "../" * page.file.src_uri.count("/")
+
+    def link(m):
+        name, text = m.group(1), m.group(2).strip()
+        if name in _MADE:
+            return f"[{text}]({up}replays/{name}.html)"
+        return f"{text}: its replay is made when example-robot-data is installed"
+
+    return _MARKER.sub(link, markdown)
 
 
 _TABLE = re.compile(r"<table>.*?</table>", re.S)
