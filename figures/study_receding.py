@@ -177,11 +177,6 @@ def make(out: Path, quick: bool = False) -> list[Path]:
 def _replay(results, out: Path) -> Path:
     """The optimal planner's run (M_dg) in 3D: the robot, its end-effector path, the goal's
     circle and its last pose."""
-    from symse3 import replay
-    from symse3.robot import mobile_manipulator
-
-    r = results[("M_dg", "ocp")]
-    return replay.replay(mobile_manipulator(), r["times"], r["q"], out / f"{STEM}_replay.html",
-                         reference=r["goal"], executed=r["ee"], goal=r["goal"][-1],
-                         title="Receding horizon: the end effector chasing a goal on a circle "
-                         "(optimal planner, M_dg), an interactive replay")
+    return receding.replay(results[("M_dg", "ocp")], out / f"{STEM}_replay.html",
+                           title="Receding horizon: the end effector chasing a goal on a circle "
+                           "(optimal planner, M_dg), an interactive replay")

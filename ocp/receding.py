@@ -30,7 +30,7 @@ from symse3.ocp.planner import Planner
 from symse3.ocp.spline import _as_metric
 from symse3.ocp.trajectory import SplineCurve
 
-__all__ = ["CircleTarget", "run", "PLANNERS"]
+__all__ = ["CircleTarget", "run", "replay", "PLANNERS"]
 
 PLANNERS = ("ocp", "casteljau")
 
@@ -147,3 +147,16 @@ def _executed_cost(robot, metric, q, dq, dt) -> float:
     U = metric.covariant_acceleration(X, Xdot)
     values = np.einsum("ni,ij,nj->n", U, metric.M, U)
     return float(dt * (values.sum() - 0.5 * (values[0] + values[-1])))
+
+
+def replay(result: dict, path, **options):
+    """A run of :func:`run` as an offline interactive 3D replay (:func:`symse3.replay.replay`):
+    the robot, its end-effector path (blue), the goal's path (orange) and its last pose.
+    ``options``: those of :func:`symse3.replay.replay`. Returns the path."""
+    from symse3 import replay as _replay
+    from symse3.robot import mobile_manipulator
+
+    options = {"reference": result["goal"], "executed": result["ee"], "goal": result["goal"][-1],
+               "title": f"Receding horizon ({result['planner']} planner): the end effector "
+               "chasing a moving goal", **options}
+    return _replay.replay(mobile_manipulator(), result["times"], result["q"], path, **options)

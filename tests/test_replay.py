@@ -182,3 +182,11 @@ def test_meshes_are_read_from_stl_and_obj(tmp_path):
         np.testing.assert_array_equal(read_mesh(tmp_path / name), corners)
     (tmp_path / "q.obj").write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n")
     assert read_mesh(tmp_path / "q.obj").shape == (6, 3)
+
+
+def test_a_receding_run_replays(tmp_path):
+    from symse3.ocp import receding
+
+    out = receding.replay(receding.run("casteljau", duration=0.3), tmp_path / "receding.html")
+    text = out.read_text()
+    assert out.stat().st_size < 2e6 and "set_animation" in text and "casteljau planner" in text
