@@ -137,25 +137,28 @@ def _body_shapes(robot, scale: float) -> list[list[dict]]:
 
 
 def _quaternions(R: np.ndarray) -> np.ndarray:
-    """(K, 4) unit quaternions (x, y, z, w) of rotations R (K, 3, 3), sign-continuous (the
-    largest of the four candidate denominators, for accuracy at every angle)."""
+    """(K, 4) unit quaternions (x, y, z, w) of rotations R (K, 3, 3), sign-continuous: per
+    rotation the one of the four standard formulas with the largest denominator (accurate at
+    every angle)."""
     R = np.asarray(R, dtype=float)
-    tr = np.trace(R, axis1=1, axis2=2)
-    diag = np.stack([R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]], axis=1)
-    which = np.argmax(np.column_stack([diag, tr]), axis=1)
-    quat = np.empty((R.shape[0], 4))
-    for k, (Rk, w) in enumerate(zip(R, which, strict=True)):
-        if w == 3:
-            s = 2.0 * np.sqrt(1.0 + np.trace(Rk))
-            quat[k] = [(Rk[2, 1] - Rk[1, 2]) / s, (Rk[0, 2] - Rk[2, 0]) / s,
-                       (Rk[1, 0] - Rk[0, 1]) / s, s / 4]
-        else:
-            i, j, m = w, (w + 1) % 3, (w + 2) % 3
-            s = 2.0 * np.sqrt(1.0 + Rk[i, i] - Rk[j, j] - Rk[m, m])
-            v = np.empty(4)
-            v[i], v[j], v[m] = s / 4, (Rk[j, i] + Rk[i, j]) / s, (Rk[m, i] + Rk[i, m]) / s
-            v[3] = (Rk[m, j] - Rk[j, m]) / s
-            quat[k] = v
+    K, rows = R.shape[0], np.arange(R.shape[0])
+    d = np.stack([R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]], axis=1)
+    tr = d.sum(axis=1)
+    skew = np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]],
+                    axis=1)
+    which = np.argmax(np.column_stack([d, tr]), axis=1)
+    quat = np.empty((K, 4))
+    w = which == 3                                   # from the trace
+    s = 2.0 * np.sqrt(1.0 + tr[w])
+    quat[w] = np.column_stack([skew[w] / s[:, None], s / 4])
+    for i in range(3):                               # from the largest diagonal entry i
+        m = which == i
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + d[m, i] - d[m, j] - d[m, k])
+        quat[rows[m], i] = s / 4
+        quat[rows[m], j] = (R[m, j, i] + R[m, i, j]) / s
+        quat[rows[m], k] = (R[m, k, i] + R[m, i, k]) / s
+        quat[rows[m], 3] = skew[m, i] / s
     flips = np.cumprod(np.r_[1.0, np.where(np.sum(quat[1:] * quat[:-1], axis=1) < 0, -1.0, 1.0)])
     return quat * flips[:, None]
 
