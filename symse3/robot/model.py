@@ -192,9 +192,12 @@ class Robot:
             names = [j.name for j in chain.joints]
             chain = chain.with_armature(_armature(armature, names, reduction.locked))
         model.armature = np.array([j.armature for j in chain.joints])
+        if not friction:        # the file's <dynamics> only on request (see ``friction``)
+            chain = chain.with_friction(np.zeros(chain.n), np.zeros(chain.n))
+            model.damping, model.friction = np.zeros(model.nv), np.zeros(model.nv)
         robot = cls(chain, model, tip_frame, reduction.locked)
         robot.source = Path(path)
-        return robot if friction else robot.with_friction(np.zeros(robot.nq), np.zeros(robot.nq))
+        return robot
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, nq={self.nq}, tip={self.tip_frame!r})"
