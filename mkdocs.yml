@@ -69,6 +69,7 @@ nav:
       - Your own URDF, its controller in C: tutorials/urdf-codegen.md
       - Calling the generated C from your loop: tutorials/c-loop.md
       - Your robot on a mobile base: tutorials/mobile-base.md
+      - A MuJoCo Menagerie arm: tutorials/mjcf.md
   - Topics:
       - Metric geometry (Section 2): metric.md
       - De Casteljau splines (Section 3.2): casteljau.md

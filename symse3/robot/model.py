@@ -51,6 +51,13 @@ def identifier(text: str, default: str = "robot") -> str:
     return f"{default}_{out}" if out[0].isdigit() else out
 
 
+def _gravity(gravity) -> np.ndarray:
+    g = np.asarray(gravity, dtype=float).reshape(-1)
+    if g.shape != (3,) or not np.all(np.isfinite(g)):
+        raise ValueError(f"gravity: expected a finite 3-vector, got {gravity!r}")
+    return g
+
+
 def _armature(armature, names, locked) -> np.ndarray | None:
     """The armature per free joint, from a sequence (free-joint order) or a dict name -> value
     (missing: 0; locked joints' entries do not matter)."""
@@ -180,23 +187,85 @@ class Robot:
         >>> robot.nq, robot.joint_names[:3], robot.fk(robot.random_configurations(1, 0)[0]).shape
         (9, ('base_x', 'base_y', 'base_yaw'), (4, 4))
         """
-        g = np.asarray(gravity, dtype=float).reshape(-1)
-        if g.shape != (3,) or not np.all(np.isfinite(g)):
-            raise ValueError(f"gravity: expected a finite 3-vector, got {gravity!r}")
+        g = _gravity(gravity)
         reduction = tree.reduce(path, tip_frame, locked, base, base_inertia)
+        return cls._from_reduction(reduction, Path(path), tip_frame, g, armature, friction)
+
+    @classmethod
+    def from_mjcf(cls, path, tip_frame: str, *, locked=None, base=None, base_inertia=None,
+                  armature=None, gravity=None, friction: bool = False) -> Robot:
+        """Load a robot from an MJCF file (MuJoCo's format; MuJoCo Menagerie, robosuite, ...)
+        through MuJoCo and Pinocchio: the chain from the root to ``tip_frame``, every other
+        joint locked, as :meth:`from_urdf` (docs/robot.md).
+
+        MuJoCo compiles the file (includes, defaults, ``<compiler>``), which gives the joint
+        types, the enforced limits, the joint equalities (mimic joints), the actuators' force
+        limits and the gravity; Pinocchio's parser gives the kinematics and inertias with the
+        file's ``armature``, ``damping`` and ``frictionloss``. A joint coordinate is MuJoCo's
+        ``qpos`` of the joint.
+
+        Parameters
+        ----------
+        path : str or Path
+            The MJCF file, or a MuJoCo Menagerie robot folder (``universal_robots_ur5e/``: its
+            one robot file, not ``scene.xml``).
+        tip_frame : str
+            The end-effector frame: a body or a site of the file.
+        locked, base, base_inertia, friction
+            As for :meth:`from_urdf`; ``friction=True`` keeps the file's ``damping`` and
+            ``frictionloss`` (the plant and ``to_mjcf`` then include them).
+        armature : sequence or dict, optional
+            The reflected motor inertia per free joint (default: the file's ``armature``).
+        gravity : (3,) array, optional
+            The world-frame gravity vector (default: the file's ``<option gravity>``).
+
+        Returns
+        -------
+        Robot
+
+        Raises
+        ------
+        ValueError
+            A missing file, a file MuJoCo does not compile, a free or ball joint, a body with
+            several joints, a nonlinear joint equality, an unknown frame or joint name, and the
+            errors of :meth:`from_urdf`.
+
+        Examples
+        --------
+        >>> import tempfile, pathlib
+        >>> xml = '''<mujoco><worldbody><body name="link"><joint name="hinge" axis="0 1 0"
+        ...   damping="0.5"/><geom type="capsule" fromto="0 0 0 0.4 0 0" size="0.03"
+        ...   mass="1"/><site name="tip" pos="0.4 0 0"/></body></worldbody></mujoco>'''
+        >>> path = pathlib.Path(tempfile.mkdtemp()) / "arm.xml"
+        >>> _ = path.write_text(xml)
+        >>> robot = Robot.from_mjcf(path, "tip", friction=True)
+        >>> robot.joint_names, robot.damping, robot.fk([0.0])[:3, 3].round(3)
+        (('hinge',), array([0.5]), array([0.4, 0. , 0. ]))
+        """
+        g = None if gravity is None else _gravity(gravity)
+        reduction = tree.reduce(path, tip_frame, locked, base, base_inertia, mjcf=True)
+        if g is None:
+            g = np.asarray(reduction.model.gravity.linear, dtype=float).copy()
+        source = tree.mjcf_tree.robot_file(path)
+        return cls._from_reduction(reduction, source, tip_frame, g, armature, friction)
+
+    @classmethod
+    def _from_reduction(cls, reduction, source: Path, tip_frame, g, armature, friction):
+        """The Robot of a reduced model: gravity, armature (None: the model's) and friction
+        (False: zeroed) set in the chain and the Pinocchio model alike."""
         model = reduction.model
         model.gravity = pin.Motion(g, np.zeros(3))
-        name = identifier(model.name or Path(path).stem)
+        name = identifier(model.name or source.stem)
         chain = chain_from_pin(model, tip_frame, name=name)
         if armature is not None:
             names = [j.name for j in chain.joints]
             chain = chain.with_armature(_armature(armature, names, reduction.locked))
         model.armature = np.array([j.armature for j in chain.joints])
-        if not friction:        # the file's <dynamics> only on request (see ``friction``)
+        if not friction:        # the file's damping and friction only on request
             chain = chain.with_friction(np.zeros(chain.n), np.zeros(chain.n))
             model.damping, model.friction = np.zeros(model.nv), np.zeros(model.nv)
         robot = cls(chain, model, tip_frame, reduction.locked)
-        robot.source = Path(path)
+        robot.source = source
         return robot
 
     def __repr__(self) -> str:

@@ -1,4 +1,4 @@
-"""A URDF tree reduced to the chain from its root to a tip frame, as Pinocchio's reduced model.
+"""A URDF (or MJCF) tree reduced to the chain from its root to a tip frame, as Pinocchio's reduced model.
 
 The robot of the paper is one chain, base to gripper (Section 5); the robots people have are
 trees (fingers, a head, wheels, a second arm). The model of a tree here is the kinematic path
@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from symse3.robot import urdf
+from symse3.robot import mjcf_tree, urdf
 
 __all__ = ["PLANAR_BASE", "Reduction", "frame_id", "planar_base_joint", "reduce"]
 
@@ -35,8 +35,8 @@ _BASE = "base"  # Pinocchio's name of the composite joint of base="planar"
 
 @dataclass(frozen=True)
 class Reduction:
-    """The reduced model (free joints only) and the locked joints of the URDF with their
-    values, in the URDF model's order."""
+    """The reduced model (free joints only) and the locked joints of the file with their
+    values, in the full model's order."""
 
     model: pin.Model
     locked: dict[str, float]
@@ -130,7 +130,7 @@ def _user_locks(model: pin.Model, tree: urdf.UrdfTree, locked) -> dict[int, floa
             raise ValueError(f"locked: {name!r} is a joint of the planar base, which cannot be "
                              "locked; build the robot without base='planar' instead")
         if j is None or j.type not in ("revolute", "continuous", "prismatic"):
-            what = "a fixed joint" if j is not None else "not a joint of the URDF"
+            what = "a fixed joint" if j is not None else "not a joint of the file"
             raise ValueError(f"locked: {name!r} is {what}; the moving joints are "
                              f"{', '.join(tree.moving)}")
         if j.mimic is not None:
@@ -169,6 +169,9 @@ def _lock_values(model, tree, tip_joint, locked) -> dict[int, float]:
         if j is None or j.mimic is None:
             continue
         master, k, o = j.mimic
+        if master is None:   # an MJCF joint equality to a constant
+            values[jid] = o
+            continue
         mid = model.getJointId(master)
         if mid not in values:
             where = "on" if jid in path else "off"
@@ -210,16 +213,28 @@ def _reduced(model: pin.Model, lock: list[int], q: np.ndarray) -> pin.Model:
     return reduced
 
 
-def reduce(path, tip_frame: str, locked=None, base=None, base_inertia=None) -> Reduction:
-    """The model of the URDF at ``path`` from its root to ``tip_frame`` (module docstring).
+def _full_mjcf_model(tree: mjcf_tree.MjcfTree, base) -> pin.Model:
+    if base not in (None, "planar"):
+        raise ValueError(f"base: expected None or 'planar', got {base!r}")
+    return mjcf_tree.model(tree, None if base is None else planar_base_joint(), _BASE)
+
+
+def reduce(path, tip_frame: str, locked=None, base=None, base_inertia=None, *,
+           mjcf: bool = False) -> Reduction:
+    """The model of the URDF (or, ``mjcf=True``, the MJCF file: ``mjcf_tree.py``) at ``path``
+    from its root to ``tip_frame`` (module docstring).
 
     ``locked``: dict joint name -> value (joints of the path to lock, or values for joints off
     it); ``base``: None or "planar"; ``base_inertia``: (mass, com, 3x3 inertia about the com)
     added to the base body (the URDF's root link) with a planar base. ValueError, naming the
     way out, for anything that cannot be modelled.
     """
-    tree = urdf.read(path)
-    model = _full_model(tree, path, base)
+    if mjcf:
+        tree = mjcf_tree.read(path)
+        model = _full_mjcf_model(tree, base)
+    else:
+        tree = urdf.read(path)
+        model = _full_model(tree, path, base)
     planar = model.njoints > 1 and model.joints[1].shortname() == "JointModelComposite"
     if base_inertia is not None:
         if not planar:
@@ -228,12 +243,12 @@ def reduce(path, tip_frame: str, locked=None, base=None, base_inertia=None) -> R
         model.appendBodyToJoint(1, _inertia(base_inertia), pin.SE3.Identity())
     tip_joint = int(model.frames[frame_id(model, tip_frame)].parentJoint)
     if tip_joint == 0:
-        raise ValueError(f"no free joint between the root of the URDF and {tip_frame!r}: the "
+        raise ValueError(f"no free joint between the root of the model and {tip_frame!r}: the "
                          "frame is fixed to the world; choose a tip past a moving joint")
     values = _lock_values(model, tree, tip_joint, locked)
     reduced = _reduced(model, sorted(values), _configuration(model, values))
     if reduced.nv == 0:
-        raise ValueError(f"no free joint between the root of the URDF and {tip_frame!r}: every "
+        raise ValueError(f"no free joint between the root of the model and {tip_frame!r}: every "
                          "joint on the way is locked; unlock one, or add base='planar'")
     locked_out = {model.names[jid]: float(values[jid]) for jid in sorted(values)}
     return Reduction(reduced, locked_out)
