@@ -1,4 +1,4 @@
-"""Smoke test of Figures 9-10, the control study and the limits study (quick mode: 1 s runs in
+"""Smoke test of Figures 9-10, the control, limits and friction studies (quick mode: 1 s runs in
 CasADi's virtual machine): the files are written, and their key numbers have the properties the
 figures claim (the full-length limit results are measured in tests/test_limits.py and
 tests/test_mujoco.py)."""
@@ -16,7 +16,8 @@ from symse3.figures import run
 @pytest.fixture(scope="module")
 def outputs(tmp_path_factory):
     out = tmp_path_factory.mktemp("figures_control")
-    names = ("fig09_workspace_feedback", "fig10_ff_pd", "study_control", "study_limits")
+    names = ("fig09_workspace_feedback", "fig10_ff_pd", "study_control", "study_limits",
+             "study_friction")
     return {name: run(name, out, quick=True, quiet=True) for name in names}
 
 
@@ -91,3 +92,14 @@ def test_study_limits_saturates_and_agrees_with_mujoco(outputs):
     for key in ("stops", "handled"):
         assert n[f"{key}: end-effector pose, ours vs MuJoCo, max difference [m, rad]"] < 1e-9
     assert n[f"damped, {peak}"] < 1
+
+
+def test_study_friction_compensation_recovers_the_frictionless_tracking(outputs):
+    """After 1 s from the initial error (quick), the uncompensated runs are further off than
+    the frictionless ones by far, the compensated ones close to them."""
+    n = _numbers(outputs["study_friction"])
+    for controller in ("workspace-dynamic", "joint"):
+        def final(plant):
+            return n[f"study_friction: {controller}, {plant}: final translation error [mm]"]
+        assert final("uncompensated") > 5 * final("frictionless")
+        assert abs(final("compensated") - final("frictionless")) < 0.1 * final("frictionless")
