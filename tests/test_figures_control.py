@@ -99,7 +99,7 @@ def test_study_friction_compensation_recovers_the_frictionless_tracking(outputs)
     the frictionless ones by far, the compensated ones close to them."""
     n = _numbers(outputs["study_friction"])
     for controller in ("workspace-dynamic", "joint"):
-        def final(plant):
-            return n[f"study_friction: {controller}, {plant}: final translation error [mm]"]
-        assert final("uncompensated") > 5 * final("frictionless")
-        assert abs(final("compensated") - final("frictionless")) < 0.1 * final("frictionless")
+        final = {p: n[f"study_friction: {controller}, {p}: final translation error [mm]"]
+                 for p in ("frictionless", "uncompensated", "compensated")}
+        assert final["uncompensated"] > 5 * final["frictionless"]
+        assert abs(final["compensated"] - final["frictionless"]) < 0.1 * final["frictionless"]

@@ -62,7 +62,8 @@ def _check_against_mujoco(path: Path, robot: Robot, seed: int = 0) -> None:
     assert np.allclose(robot.armature, m.dof_armature[dofs], rtol=0, atol=1e-15)
     rng = np.random.default_rng(seed)
     # qacc below: without MuJoCo's constraints (frictionloss, limits) and actuators (servos)
-    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONSTRAINT | mujoco.mjtDisableBit.mjDSBL_ACTUATION
+    off = mujoco.mjtDisableBit
+    m.opt.disableflags |= off.mjDSBL_CONSTRAINT | off.mjDSBL_ACTUATION
     for q in robot.random_configurations(4, rng):
         dq, tau = rng.normal(size=robot.nq), rng.normal(size=robot.nq)
         d = _mujoco_state(m, robot, q, dq)
@@ -132,7 +133,7 @@ def test_menagerie_ur5e_exports_and_simulates_like_mujoco():
         M = np.zeros((6, 6))
         mujoco.mj_fullM(m, d, M)
         out.append((M, d.qfrc_bias.copy(), d.qfrc_passive.copy()))
-    for a, b in zip(*out):
+    for a, b in zip(*out, strict=True):
         assert np.allclose(a, b, rtol=1e-12, atol=1e-12)
 
 

@@ -10,9 +10,9 @@ tip, as for a URDF.
 A joint coordinate is MuJoCo's ``qpos`` (the body poses of the file are at ``qpos = ref``);
 its limits are MuJoCo's ``range`` (Pinocchio 4.1's parser shifts them by ``ref``, so they are
 taken from MuJoCo). A joint equality ``q1 - ref1 = c0 + c1 (q2 - ref2)`` is the mimic relation
-``q1 = c1 q2 + (ref1 + c0 - c1 ref2)``. A free or ball joint, a body with several joints, or a nonlinear joint equality is
-refused with the way out; other equality constraints (connect, weld, tendon) close loops that a
-tree does not have and are ignored with a warning naming them.
+``q1 = c1 q2 + (ref1 + c0 - c1 ref2)``. A free or ball joint, a body with several joints, or a
+nonlinear joint equality is refused with the way out; other equality constraints (connect, weld,
+tendon) close loops that a tree does not have and are ignored with a warning naming them.
 """
 
 from __future__ import annotations

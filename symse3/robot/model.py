@@ -239,7 +239,7 @@ class Robot:
         >>> path = pathlib.Path(tempfile.mkdtemp()) / "arm.xml"
         >>> _ = path.write_text(xml)
         >>> robot = Robot.from_mjcf(path, "tip", friction=True)
-        >>> robot.joint_names, robot.damping, robot.fk([0.0])[:3, 3].round(3)
+        >>> robot.joint_names, robot.damping, robot.fk([0.0])[:3, 3].round(3) + 0.0
         (('hinge',), array([0.5]), array([0.4, 0. , 0. ]))
         """
         g = None if gravity is None else _gravity(gravity)

@@ -1,4 +1,4 @@
-"""A URDF (or MJCF) tree reduced to the chain from its root to a tip frame, as Pinocchio's reduced model.
+"""A URDF or MJCF tree reduced to the chain from its root to a tip, as Pinocchio's reduced model.
 
 The robot of the paper is one chain, base to gripper (Section 5); the robots people have are
 trees (fingers, a head, wheels, a second arm). The model of a tree here is the kinematic path
@@ -130,7 +130,8 @@ def _user_locks(model: pin.Model, tree: urdf.UrdfTree, locked) -> dict[int, floa
             raise ValueError(f"locked: {name!r} is a joint of the planar base, which cannot be "
                              "locked; build the robot without base='planar' instead")
         if j is None or j.type not in ("revolute", "continuous", "prismatic"):
-            what = "a fixed joint" if j is not None else "not a joint of the file"
+            source = "the MJCF file" if isinstance(tree, mjcf_tree.MjcfTree) else "the URDF"
+            what = "a fixed joint" if j is not None else f"not a joint of {source}"
             raise ValueError(f"locked: {name!r} is {what}; the moving joints are "
                              f"{', '.join(tree.moving)}")
         if j.mimic is not None:
