@@ -40,6 +40,10 @@ FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
 PAGES = [("conventions/", True), ("theory-to-code/", True), ("api/se3/", False),
          ("reproduction/report.html", False)]
 REPORT_STEPS = ["fig02", "fig05", "study_speed"]
+#: every page of the site (use_directory_urls), for the layout test at 1280 px
+ALL_PAGES = sorted("" if p.name == "index.md" else
+                   p.relative_to(ROOT / "docs").with_suffix("").as_posix() + "/"
+                   for p in (ROOT / "docs").rglob("*.md") if not p.name.startswith("_"))
 
 pytestmark = [
     pytest.mark.skipif(CHROMIUM is None, reason="no Chromium found (Debian: apt-get install "
@@ -121,6 +125,15 @@ _STATE = """async () => {
       .map(a => decodeURIComponent(a.getAttribute("href").slice(1)))
       .filter(id => id && !document.getElementById(id)),
     overflow: document.documentElement.scrollWidth - document.documentElement.clientWidth,
+    wideTables: [...document.querySelectorAll(".md-content table")].filter(t => {
+      const box = t.closest(".md-typeset__scrollwrap") || t.parentElement;
+      return t.scrollWidth > t.clientWidth + 1 || box.scrollWidth > box.clientWidth + 1;
+    }).map(t => t.textContent.trim().slice(0, 60)),
+    wideCode: [...document.querySelectorAll(".md-content pre > code")]
+      .filter(c => c.scrollWidth > c.clientWidth + 1).map(c => c.textContent.slice(0, 60)),
+    smallImages: [...document.querySelectorAll(".md-content img")]
+      .filter(i => i.getBoundingClientRect().width < 900 && !i.closest("a[href]"))
+      .map(i => i.src),
   };
 }"""
 
@@ -165,3 +178,25 @@ def test_page_renders_offline(server, browser, path, has_math):
     assert not state["missingAnchors"], f"{path}: anchors without a target " \
                                         f"{state['missingAnchors'][:5]}"
     assert state["overflow"] <= 0, f"{path}: the page scrolls sideways by {state['overflow']} px"
+    _assert_fits(path, state)
+
+
+@pytest.mark.parametrize("path", ALL_PAGES)
+def test_every_page_fits_1280px(server, browser, path):
+    """At 1280 px no table or code block is wider than its column, and every figure is shown
+    at 900 px or more or opens full size on a click."""
+    page = browser.new_page()
+    try:
+        assert page.goto(server + path, wait_until="load").status == 200, path
+        state = page.evaluate(_STATE)
+    finally:
+        page.close()
+    _assert_fits(path, state)
+
+
+def _assert_fits(path, state):
+    assert not state["wideTables"], f"{path}: tables wider than the column {state['wideTables']}"
+    assert not state["wideCode"], f"{path}: code blocks wider than the column " \
+                                  f"{state['wideCode']}"
+    assert not state["smallImages"], f"{path}: images under 900 px that do not open full " \
+                                     f"size {state['smallImages']}"

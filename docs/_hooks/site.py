@@ -115,8 +115,21 @@ _CODE = re.compile(r"<code>([^<]*)</code>")
 _BREAK = re.compile(r"(::|[_./])(?=\w)")
 
 
+_IMAGE = re.compile(r'(<a\b[^>]*>\s*)?(<img\b[^>]*\bsrc="([^"]+)"[^>]*>)')
+
+
+def _enlargeable(m) -> str:
+    """An image not already in a link opens full size on a click (the column is narrower
+    than the figures are drawn)."""
+    if m.group(1):
+        return m.group(0)
+    return (f'<a class="full-size" href="{m.group(3)}" title="open full size">'
+            f"{m.group(2)}</a>")
+
+
 def on_page_content(html, page, config, files):
     def code(m):
         return "<code>" + _BREAK.sub(r"\1<wbr>", m.group(1)) + "</code>"
 
-    return _TABLE.sub(lambda t: _CODE.sub(code, t.group(0)), html)
+    html = _TABLE.sub(lambda t: _CODE.sub(code, t.group(0)), html)
+    return _IMAGE.sub(_enlargeable, html)
