@@ -195,12 +195,41 @@ def test_joint_equality_is_a_mimic_joint(tmp_path):
 @pytest.mark.parametrize(("body", "match"), [
     (f'<body name="b"><freejoint/>{_LINK}</body>', "free"),
     (f'<body name="b"><joint name="ball" type="ball"/>{_LINK}</body>', "ball"),
-    (f'<body name="b"><joint name="a" axis="1 0 0"/><joint name="c" axis="0 1 0"/>{_LINK}'
-     '</body>', "several joints"),
 ])
-def test_unsupported_joints_are_refused(tmp_path, body, match):
+def test_free_and_ball_joints_on_the_chain_are_refused(tmp_path, body, match):
     with pytest.raises(ValueError, match=match):
         Robot.from_mjcf(_write(tmp_path, body), "b")
+
+
+def test_a_body_with_several_joints_and_anchors_is_mujocos(tmp_path):
+    """MuJoCo applies a body's joints in order, each about its own axis and anchor, with refs:
+    the chain of one joint per MuJoCo joint has MuJoCo's M, bias and site position."""
+    body = ('<body name="b" pos="0.1 0 0.2" euler="0.3 0 0.5">'
+            '<joint name="a" axis="1 0 0" pos="0 0.1 0" ref="0.2"/>'
+            '<joint name="s" type="slide" axis="0 1 1" ref="0.05"/>'
+            '<joint name="c" axis="0 0 1" pos="0.2 0 0"/>'
+            f'{_LINK}<site name="tip" pos="0.4 0.1 0"/></body>')
+    path = _write(tmp_path, body)
+    robot = Robot.from_mjcf(path, "tip")
+    assert robot.joint_names == ("a", "s", "c")
+    m = mujoco.MjModel.from_xml_path(str(path))
+    for q in ([0.2, 0.05, 0.0], [0.7, -0.3, 1.1]):
+        d = _mujoco_state(m, robot, np.array(q), np.zeros(3))
+        mujoco.mj_forward(m, d)
+        assert np.allclose(robot.fk(q)[:3, 3], d.site_xpos[0], atol=1e-14)
+    _check_against_mujoco(path, robot)
+
+
+def test_a_scene_with_objects_keeps_the_robot_exact(tmp_path):
+    """Other root bodies (a free object, a table) are part of the model, off the path: the
+    object's free joint (unnamed: named after its body) is locked and the arm's dynamics are
+    MuJoCo's."""
+    scene = (_two_link() + f'<body name="box" pos="1 0 0"><freejoint/>{_LINK}</body>'
+             '<body name="table" pos="0 1 0"><geom type="box" size="0.3 0.3 0.02"/></body>')
+    path = _write(tmp_path, scene)
+    robot = Robot.from_mjcf(path, "tip")
+    assert robot.joint_names == ("j1", "j2") and list(robot.locked) == ["box_joint"]
+    _check_against_mujoco(path, robot)
 
 
 def test_file_errors_name_the_problem(tmp_path):
@@ -242,14 +271,6 @@ def test_file_gravity_damping_and_friction_option(tmp_path):
     assert np.array_equal(rough.armature, [0, 0.01])
     assert np.array_equal(rough.gravity_vector, [0, 0, -9.81])
     _check_against_mujoco(path, Robot.from_mjcf(path, "tip", friction=True))
-
-
-def test_scene_with_several_root_bodies_is_refused_clearly(tmp_path):
-    """Pinocchio's MJCF parser reads the first body of <worldbody> only: a robot beside other
-    root bodies (a scene) is refused with that reason, not modelled without them."""
-    other = f'<body name="l3" pos="0 0 0.5"><joint name="j3" axis="1 0 0"/>{_LINK}</body>'
-    with pytest.raises(ValueError, match="first body of <worldbody>"):
-        Robot.from_mjcf(_write(tmp_path, _two_link() + other), "tip")
 
 
 def test_connect_equality_is_ignored_with_a_warning(tmp_path):

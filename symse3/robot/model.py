@@ -198,11 +198,11 @@ class Robot:
         through MuJoCo and Pinocchio: the chain from the root to ``tip_frame``, every other
         joint locked, as :meth:`from_urdf` (docs/robot.md).
 
-        MuJoCo compiles the file (includes, defaults, ``<compiler>``), which gives the joint
-        types, the enforced limits, the joint equalities (mimic joints), the actuators' force
-        limits and the gravity; Pinocchio's parser gives the kinematics and inertias with the
-        file's ``armature``, ``damping`` and ``frictionloss``. A joint coordinate is MuJoCo's
-        ``qpos`` of the joint.
+        MuJoCo compiles the file (includes, defaults, ``<compiler>``) and the robot is built
+        from its compiled model: kinematics, inertias, the enforced limits, the joint
+        equalities (mimic joints), ``armature``, ``damping``, ``frictionloss``, the actuators'
+        force limits and the gravity. A joint coordinate is MuJoCo's ``qpos`` of the joint; a
+        scene's other bodies are locked off the path.
 
         Parameters
         ----------
@@ -226,9 +226,9 @@ class Robot:
         Raises
         ------
         ValueError
-            A missing file, a file MuJoCo does not compile, a free or ball joint, a body with
-            several joints, a nonlinear joint equality, an unknown frame or joint name, and the
-            errors of :meth:`from_urdf`.
+            A missing file, a file MuJoCo does not compile, a free or ball joint on the path to
+            the tip, a nonlinear joint equality, an unknown frame or joint name, and the errors
+            of :meth:`from_urdf`.
 
         Examples
         --------

@@ -189,7 +189,8 @@ def _configuration(model: pin.Model, values: dict[int, float]) -> np.ndarray:
     q = pin.neutral(model)
     for jid, v in values.items():
         j = model.joints[jid]
-        q[j.idx_q:j.idx_q + j.nq] = [np.cos(v), np.sin(v)] if j.nq == 2 else [v]
+        if j.nq <= 2:   # a free or ball joint (MJCF, off the path) stays at its neutral
+            q[j.idx_q:j.idx_q + j.nq] = [np.cos(v), np.sin(v)] if j.nq == 2 else [v]
     return q
 
 
@@ -246,6 +247,10 @@ def reduce(path, tip_frame: str, locked=None, base=None, base_inertia=None, *,
     if tip_joint == 0:
         raise ValueError(f"no free joint between the root of the model and {tip_frame!r}: the "
                          "frame is fixed to the world; choose a tip past a moving joint")
+    for jid in model.supports[tip_joint]:   # an MJCF free or ball joint on the path
+        reason = getattr(tree, "refused", {}).get(model.names[jid])
+        if reason is not None:
+            raise ValueError(reason)
     values = _lock_values(model, tree, tip_joint, locked)
     reduced = _reduced(model, sorted(values), _configuration(model, values))
     if reduced.nv == 0:
