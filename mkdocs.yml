@@ -14,6 +14,7 @@ exclude_docs: |
   _hooks/
 hooks:
   - docs/_hooks/site.py
+  - docs/_hooks/numbers.py
 theme:
   name: material
   font: false  # the system fonts: no request to a font service

@@ -22,6 +22,7 @@ import argparse
 import statistics
 import time
 
+import _record  # bench/_record.py (the script's folder is on the path)
 import casadi as ca
 import numpy as np
 import pinocchio as pin
@@ -107,6 +108,10 @@ def main(argv=None):
     args = parser.parse_args(argv)
     repeats = 3 if args.quick else 11
     n_scipy = 20 if args.quick else 100
+    run = _record.Run("casteljau", "the reference's median time per evaluation from Python / "
+                      "our generated C's per evaluation of the batch",
+                      f"C and CasADi VM: medians of {repeats} batches of {BATCH:,} times; scipy "
+                      f"and Pinocchio: medians of {n_scipy} single calls")
     bdata = data()
     ts = np.linspace(0.0, 1.0, BATCH)
     rows = []
@@ -155,6 +160,20 @@ def main(argv=None):
           "scipy: expm/logm per time, pin: Pinocchio exp6/log6 (exp3/log3) from Python, both "
           "with the twist by central differences (h = 1e-5); |dg|, |dX|: largest difference "
           "of the scipy pose and twist from ours; build: the cubic() call.")
+    run.tables["main"] = _record.markdown(
+        ["structure", "SX instructions", "generated C [µs]", "CasADi VM [µs]",
+         "scipy `expm`/`logm` from Python [µs]", "Pinocchio `exp6`/`log6` from Python [µs]",
+         "scipy / C", "Pinocchio / C", "target"],
+        [[s.replace("_", " "), f"{n:,}", f"{c * 1e6:.2f}", f"{vm * 1e6:.1f}", f"{sp * 1e6:,.0f}",
+          f"{pn * 1e6:,.0f}", f"{sp / c:,.0f}x", f"{pn / c:,.0f}x", "C ≤ 2 µs"]
+         for s, n, c, vm, sp, pn, *_ in rows])
+    for s, n, c, vm, sp, pn, eg, ex, _ in rows:
+        name = s.replace("_", " ")
+        run.numbers.update({f"{name} C us": c * 1e6, f"{name} instructions": n,
+                            f"{name} Pinocchio ratio": pn / c, f"{name} scipy ratio": sp / c,
+                            f"{name} VM us": vm * 1e6, f"{name} pose error": eg,
+                            f"{name} twist error": ex})
+    run.save(args.quick)
 
 if __name__ == "__main__":
     main()

@@ -21,11 +21,15 @@ import argparse
 import time
 import timeit
 
+import _record  # bench/_record.py (the script's folder is on the path)
 import numpy as np
 import pinocchio as pin
 
 from symse3 import codegen, se3
 from symse3.robot import mobile_manipulator
+
+_LABELS = {"forward_dynamics": "forward dynamics", "mass_matrix": "mass matrix",
+           "inverse_dynamics": "inverse dynamics", "jacobian": "body Jacobian"}
 
 
 def _pin_calls(robot):
@@ -64,6 +68,10 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     N = args.n
 
+    run = _record.Run("dynamics", "Pinocchio's median time per call from Python / our "
+                      "generated C's per sample of the batch",
+                      f"medians of {args.repeats} C-loop repeats; Pinocchio: the median over "
+                      f"the {N:,} states")
     robot = mobile_manipulator()
     rng = np.random.default_rng(0)
     q = robot.random_configurations(N, rng)
@@ -113,6 +121,18 @@ def main(argv=None) -> None:
               f"{err:>11.2e}")
     print("ratio = Pinocchio from Python per call / our generated C per sample of the batch; "
           "'build s' includes the C compile unless cached.")
+    run.tables["main"] = _record.markdown(
+        ["quantity", "SX ops", "generated C, batch [µs]", "generated C, one call [µs]",
+         "CasADi VM [µs]", "compared with", "Pinocchio from Python [µs]", "ratio", "target",
+         "largest relative error"],
+        [[_LABELS[name], f"{ops:,}", f"{ob * 1e6:.2f}", f"{os_ * 1e6:.2f}", f"{ovm * 1e6:.1f}",
+          f"`{pin_name}`", f"{pt * 1e6:.2f}", f"{pt / ob:.3g}x",
+          "≥ 4x" if name == "forward_dynamics" else "", f"{err:.1e}"]
+         for name, pin_name, ops, _, ob, os_, ovm, pt, err in rows])
+    for name, _, _, _, ob, _, _, pt, _ in rows:
+        run.numbers[f"{_LABELS[name]} ratio"] = pt / ob
+        run.numbers[f"{_LABELS[name]} C batch us"] = ob * 1e6
+    run.save()
 
 
 if __name__ == "__main__":

@@ -31,12 +31,17 @@ import argparse
 import statistics
 import time
 
+import _record  # bench/_record.py (the script's folder is on the path)
 import numpy as np
 import pinocchio as pin
 
 from symse3 import casteljau, codegen, ik
 from symse3.figures._robot_draw import INITIAL_Q, boundary_data
 from symse3.robot import mobile_manipulator
+
+_LABELS = {"eq26": "eq. (26) as printed (Euler, Moore–Penrose, feedback K = 1)",
+           "rk4+W+jl": "+ RK4, W = diag(M), joint-limit objective",
+           "fig7": "Figure 7's settings (condition-number objective)"}
 
 SAMPLES = 1000
 VARIANTS = {
@@ -132,6 +137,9 @@ def main(argv=None):
     parser.add_argument("--quick", action="store_true", help="fewer repeats")
     args = parser.parse_args(argv)
     repeats = 3 if args.quick else 11
+    run = _record.Run("ik", "the Python loop's median time (Pinocchio + numpy) / the generated "
+                      "C pass's", f"medians of {repeats} runs (Python loop and CasADi VM: "
+                      f"{max(3, repeats // 3)})")
     robot = mobile_manipulator()
     g0, X0, gf, Xf, T = boundary_data(robot)
     curve = casteljau.cubic(g0, X0, gf, Xf, "double_geodesic", T)
@@ -179,6 +187,27 @@ def main(argv=None):
           "pin+py: Python loop with Pinocchio + numpy; |dq| C-pin: largest joint difference "
           "of the two passes; pose err: largest EE position error of the pass (m); build: "
           "generate + compile (0 when cached).")
+
+    def ms(x):
+        return "—" if np.isnan(x) else f"{x * 1e3:.2f}" if x < 0.01 else f"{x * 1e3:.1f}"
+
+    def ratio(a, b):
+        return "—" if np.isnan(a) else f"{a / b:.0f}x"
+
+    run.tables["main"] = _record.markdown(
+        ["variant", "SX instructions / step", "generated C [ms]",
+         "generated C called from Python [ms]", "CasADi VM [ms]",
+         "Python loop, Pinocchio + numpy [ms]", "Python loop / C",
+         "Python loop / C from Python", "joints, C vs Python", "pose error [m]"],
+        [[_LABELS[name], f"{n:,}", ms(c), ms(cpy), ms(vm), ms(py), ratio(py, c),
+          ratio(py, cpy), "—" if np.isnan(err) else f"{err:.1e}", f"{perr:.1e}"]
+         for name, n, c, cpy, vm, py, err, perr, _ in rows])
+    for name, n, c, _, _, py, _, _, _ in rows:
+        run.numbers[f"{name} C ms"] = c * 1e3
+        run.numbers[f"{name} instructions"] = n
+        if not np.isnan(py):
+            run.numbers[f"{name} ratio"] = py / c
+    run.save(args.quick)
 
 
 if __name__ == "__main__":

@@ -32,6 +32,7 @@ import os
 import statistics
 import time
 
+import _record  # bench/_record.py (the script's folder is on the path)
 import casadi as ca
 import numpy as np
 import pinocchio as pin
@@ -127,16 +128,32 @@ def measure(rounds: int, per_call: int, rng) -> dict[tuple[str, str], list[float
     return samples
 
 
+def _target(op: str, name: str) -> str:
+    if name == f"generated C, map({N}), C loop":
+        return "≥ 10x"
+    if "per call" in name and name.startswith("symse3"):
+        return f"≤ {SINGLE_TARGET * 1e6:.0f} µs"
+    return f"≥ {BATCH_TARGET:.0f}x" if "a batch" in name else ""
+
+
+def _time(seconds: float) -> str:
+    return f"{seconds * 1e9:,.1f} ns" if seconds < 1e-6 else f"{seconds * 1e6:,.2f} µs"
+
+
 def table(samples) -> str:
     """Medians over rounds; the ratio is the median over rounds of (pin / this, same round)."""
     ref = {op: samples[key] for key in samples for op in [key[0]] if key[1].startswith("pin.")}
-    lines = ["| op | implementation | per evaluation | pin call / this |",
-             "|---|---|---:|---:|"]
+    rows = []
     for (op, name), times in samples.items():
         ratio = statistics.median(p / t for p, t in zip(ref[op], times, strict=True))
-        lines.append(f"| {op} | {name} | {statistics.median(times) * 1e9:,.1f} ns | "
-                     f"{ratio:.3g}x |")
-    return "\n".join(lines)
+        shown = name.replace("pin.exp6", "`pin.exp6`").replace("pin.log6", "`pin.log6`")
+        shown = shown.replace("symse3 se3.", "`symse3.se3.").replace(" from Python", "` from "
+                              "Python") if shown.startswith("symse3") else shown
+        rows.append([op, shown.replace(f"map({N})", f"`map({N})`").replace(
+            f"map({SMALL})", f"`map({SMALL})`"), _time(statistics.median(times)),
+            f"{ratio:.3g}x", _target(op, name)])
+    return _record.markdown(["op", "implementation", "per evaluation", "`pin` call / this",
+                             "target"], rows, right_from=2)
 
 
 def main(argv=None) -> None:
@@ -145,7 +162,10 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     rounds, per_call = (3, 5_000) if args.quick else (9, 20_000)
     load = os.getloadavg()[0]
+    run = _record.Run("se3", "Pinocchio's call from Python per evaluation / this row's, per "
+                      "round, median over the rounds", f"medians of {rounds} interleaved rounds")
     samples = measure(rounds, per_call, np.random.default_rng(0))
+    run.tables["main"] = table(samples)
     print(f"SE(3) exp/log, {N:,} random inputs, medians of {rounds} interleaved rounds "
           f"(casadi {ca.__version__}, pinocchio {pin.__version__}, {os.cpu_count()} CPUs, "
           f"load average {load:.1f} -> {os.getloadavg()[0]:.1f})")
@@ -167,6 +187,12 @@ def main(argv=None) -> None:
         verdict = "meets" if ratio >= BATCH_TARGET else "MISSES"
         print(f"{op}: se3.{op} on a batch of {BATCH:,} is {ratio:.1f}x faster per element than "
               f"pin.{op}6 per call from Python ({verdict} the {BATCH_TARGET:.0f}x target)")
+        run.numbers[f"{op} C loop ratio"] = statistics.median(
+            a / b for a, b in zip(p, c, strict=True))
+        run.numbers[f"{op} C loop ns"] = statistics.median(c) * 1e9
+        run.numbers[f"{op} single call us"] = single * 1e6
+        run.numbers[f"{op} batch ratio"] = ratio
+    run.save(args.quick)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,80 @@
+"""Where a benchmark's figures go: ``docs/data/bench_<name>.json``, the one source of the pages.
+
+Each benchmark script prints its tables and also records them here, with the conditions of the
+run (date, CPU, cores, load at the start and the end, versions, number of rounds, and what its
+ratios divide by what). The documentation build inserts the tables and numbers into the pages
+(``docs/_hooks/site.py``: ``<!-- bench: NAME TABLE -->`` and ``{{ bench NAME KEY }}``), so that a
+figure is typed nowhere and two pages cannot disagree. Commit the JSON with the pages.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+DATA = Path(__file__).resolve().parent.parent / "docs" / "data"
+
+
+def cpu_model() -> str:
+    """The CPU's model name (Linux), else the platform's processor string."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown CPU"
+
+
+def versions() -> dict[str, str]:
+    import casadi
+    import numpy
+    import pinocchio
+
+    return {"python": platform.python_version(), "casadi": casadi.__version__,
+            "pinocchio": pinocchio.__version__, "numpy": numpy.__version__}
+
+
+class Run:
+    """One benchmark run: start it before measuring, :meth:`save` after.
+
+    ``ratio`` says what every ratio of the run divides by what, in words (one direction
+    throughout: the reference's time over ours, above 1 when ours is faster); ``rounds`` how
+    many rounds or repeats each median is over.
+    """
+
+    def __init__(self, name: str, ratio: str, rounds: str):
+        self.name, self.ratio, self.rounds = name, ratio, rounds
+        self.load_start = os.getloadavg()[0]
+        self.started = time.time()
+        self.tables: dict[str, str] = {}
+        self.numbers: dict[str, float] = {}
+
+    def save(self, quick: bool = False) -> Path | None:
+        """Write the JSON (not for a ``--quick`` run, whose figures are not the documented
+        ones); returns its path."""
+        if quick:
+            return None
+        DATA.mkdir(parents=True, exist_ok=True)
+        record = {
+            "script": f"bench/bench_{self.name}.py",
+            "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime(self.started)),
+            "seconds": round(time.time() - self.started, 1),
+            "cpu": cpu_model(), "cores": os.cpu_count(),
+            "load": [round(self.load_start, 2), round(os.getloadavg()[0], 2)],
+            "versions": versions(), "rounds": self.rounds, "ratio": self.ratio,
+            "tables": self.tables, "numbers": self.numbers}
+        path = DATA / f"bench_{self.name}.json"
+        path.write_text(json.dumps(record, indent=1, ensure_ascii=False) + "\n")
+        return path
+
+
+def markdown(columns: list[str], rows: list[list[str]], right_from: int = 1) -> str:
+    """A markdown table; columns from ``right_from`` on are right-aligned (numbers)."""
+    align = ["---" if k < right_from else "---:" for k in range(len(columns))]
+    lines = ["| " + " | ".join(columns) + " |", "|" + "|".join(align) + "|"]
+    lines += ["| " + " | ".join(map(str, row)) + " |" for row in rows]
+    return "\n".join(lines)

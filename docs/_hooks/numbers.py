@@ -1,0 +1,73 @@
+"""MkDocs hook: measured numbers come from their data files, never typed into a page.
+
+The benchmark scripts write ``docs/data/bench_<name>.json`` (``bench/_record.py``): their
+tables, key numbers and the conditions of the run. In a page,
+
+* ``<!-- bench: NAME TABLE -->`` becomes that table, under a line with the run's conditions
+  (date, CPU, cores, load, rounds, and what every ratio divides by what);
+* ``{{ bench NAME KEY }}`` (or ``{{ bench NAME KEY :FORMAT }}``, a Python format spec, default
+  ``.3g``) becomes one number of it;
+* ``{{ bench NAME conditions }}`` becomes the conditions line alone.
+
+An unknown file, table or key fails the build (the site is built with ``--strict``), so a page
+cannot quote a number that no run measured; ``tests/test_docs_numbers.py`` checks that no page
+types a benchmark figure by hand.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import re
+from pathlib import Path
+
+from mkdocs.exceptions import PluginError
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+TABLE = re.compile(r"<!-- bench: (\w+) (\w+) -->")
+NUMBER = re.compile(r"\{\{ bench (\w+) ([^}:]+?)(?: :([^}]+))? \}\}")
+
+
+@functools.cache
+def record(name: str) -> dict:
+    path = DATA / f"bench_{name}.json"
+    if not path.is_file():
+        raise PluginError(f"no benchmark data {path.name}: run python bench/bench_{name}.py")
+    return json.loads(path.read_text())
+
+
+def conditions(name: str) -> str:
+    r = record(name)
+    lo, hi = r["load"]
+    return (f"*Measured by `{r['script']}` on {r['date']}, {r['cpu']}, {r['cores']} cores, load "
+            f"average {lo:g} at the start and {hi:g} at the end, {r['seconds']:g} s; "
+            f"{r['rounds']}. Ratio: {r['ratio']}.*")
+
+
+def number(name: str, key: str, spec: str | None = None) -> str:
+    r = record(name)
+    if key == "conditions":
+        return conditions(name)
+    if key not in r["numbers"]:
+        raise PluginError(f"bench_{name}.json has no number {key!r}; it has "
+                          f"{', '.join(r['numbers'])}")
+    return format(r["numbers"][key], spec or ".3g")
+
+
+def table(name: str, which: str) -> str:
+    r = record(name)
+    if which not in r["tables"]:
+        raise PluginError(f"bench_{name}.json has no table {which!r}; it has "
+                          f"{', '.join(r['tables'])}")
+    return f"{conditions(name)}\n\n{r['tables'][which]}"
+
+
+def render(markdown: str) -> str:
+    """The page with its markers replaced (module docstring)."""
+    markdown = TABLE.sub(lambda m: table(m.group(1), m.group(2)), markdown)
+    return NUMBER.sub(lambda m: number(m.group(1), m.group(2).strip(), m.group(3)), markdown)
+
+
+def on_page_markdown(markdown, page, config, files):
+    record.cache_clear()   # a rebuild (mkdocs serve) reads new runs
+    return render(markdown)
