@@ -46,8 +46,9 @@ class Run:
     many rounds or repeats each median is over.
     """
 
-    def __init__(self, name: str, ratio: str, rounds: str):
+    def __init__(self, name: str, ratio: str, rounds: str, command: str | None = None):
         self.name, self.ratio, self.rounds = name, ratio, rounds
+        self.command = command or f"bench/bench_{name}.py"
         self.load_start = os.getloadavg()[0]
         self.started = time.time()
         self.tables: dict[str, str] = {}
@@ -60,7 +61,7 @@ class Run:
             return None
         DATA.mkdir(parents=True, exist_ok=True)
         record = {
-            "script": f"bench/bench_{self.name}.py",
+            "script": self.command,
             "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime(self.started)),
             "seconds": round(time.time() - self.started, 1),
             "cpu": cpu_model(), "cores": os.cpu_count(),

@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import timeit
 
+import _record  # bench/_record.py (the script's folder is on the path)
 import numpy as np
 import pinocchio as pin
 
@@ -129,6 +130,8 @@ def main(argv=None) -> None:
     ap.add_argument("--n", type=int, default=1000, help="states in the batch (default 1000)")
     args = ap.parse_args(argv)
     n = args.n
+    run = _record.Run("controller", "numpy + Pinocchio from Python per state / our generated C "
+                      "per state of the batch", "medians of 21 (C) and 7 (Python) rounds")
     robot = mobile_manipulator()
     rng = np.random.default_rng(0)
     qs, dqs, grs, Xrs, dXrs = _states(robot, n, rng)
@@ -186,6 +189,17 @@ def main(argv=None) -> None:
     print("C one: the same inputs repeated in a C loop; C batch: f.map(N) over N different states, "
           "per state; numpy+pin: one Python call per state; ratio = numpy+pin / C batch. "
           "Target: C <= 3 us per call.")
+    run.tables["main"] = _record.markdown(
+        ["controller", "SX instructions", "generated C, one state repeated [µs]",
+         "generated C, batch [µs per state]", "numpy + Pinocchio from Python [µs]",
+         "numpy + Pinocchio / C batch", "target", "largest relative difference"],
+        [[name, f"{instr:,}", f"{c1 * 1e6:.2f}", f"{cb * 1e6:.2f}", f"{py * 1e6:.1f}",
+          f"{py / cb:.0f}x", "C ≤ 3 µs", f"{err:.1e}"] for name, instr, c1, cb, py, err in rows])
+    for name, _, c1, cb, py, _ in rows:
+        key = name.split(" ")[0]
+        run.numbers.update({f"{key} C us": c1 * 1e6, f"{key} C batch us": cb * 1e6,
+                            f"{key} ratio": py / cb})
+    run.save()
 
 
 if __name__ == "__main__":

@@ -36,6 +36,7 @@ from symse3 import metric, se3
 from symse3.ocp import solve_spline, spline, study
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # bench/_crocoddyl.py
+import _record  # noqa: E402 (bench/_record.py, on the path above)
 
 N = 64
 
@@ -153,7 +154,11 @@ def _ratio(rows, a: str, b: str) -> float:
     return statistics.median(ta / tb for (ta, _), (tb, _) in zip(rows[a], rows[b], strict=True))
 
 
-def fast_paths(quick: bool) -> None:
+def _ms(t: float) -> str:
+    return f"{t:.3g} s" if t >= 1 else f"{t * 1e3:.3g} ms"
+
+
+def fast_paths(quick: bool, run: _record.Run) -> None:
     """The re-solve section of the module docstring."""
     from symse3 import sim
     from symse3.ocp import Planner, RobotPlanner, solve_robot_motion
@@ -205,6 +210,15 @@ def fast_paths(quick: bool) -> None:
         print(f"{name:<52s} {t:11.5f} {med['ipopt'] / t:9.1f} {t / med['aba']:12.2f}")
     print(f"Planner vs IPOPT from the previous solution: largest relative difference in J "
           f"{err:.1e}" + (f"; fatrop {fat[1]:.1e}" if fat else ""))
+    run.tables["planner"] = _record.markdown(
+        ["variant", "median", "reused IPOPT / this", "1,000 `pin.aba` / this", "target"],
+        [[name, _ms(t), f"{med['ipopt'] / t:.3g}", f"{med['aba'] / t:.3g}",
+          "≥ 10, ≥ 0.5" if name.startswith("Planner.solve, warm") else ""]
+         for name, t in table])
+    run.numbers.update({"planner warm ms": med["planner"] * 1e3,
+                        "IPOPT / planner": _ratio(rows, "ipopt", "planner"),
+                        "aba / planner": _ratio(rows, "aba", "planner"),
+                        "planner J difference": err, "aba unit ms": med["aba"] * 1e3})
     print(f"targets (medians of the per-round ratios): IPOPT / Planner = "
           f"{_ratio(rows, 'ipopt', 'planner'):.1f} (>= 10), Planner / 1000 aba = "
           f"{_ratio(rows, 'planner', 'aba'):.2f} (<= 2)")
@@ -244,7 +258,17 @@ def fast_paths(quick: bool) -> None:
     print(f"RobotPlanner vs IPOPT: largest relative difference in J {err:.1e}; solvers used "
           f"{sorted(solvers)}; target IPOPT / RobotPlanner = {_ratio(rows, 'own', 'fast'):.1f} "
           f"(median of the per-round ratios, >= 5)")
-    _print_crocoddyl(rows, peers, cold_peers, t_cold)
+    run.tables["robot"] = _record.markdown(
+        ["variant", "median", "IPOPT warm / this", "target"],
+        [["`solve_robot_motion`, cold (IPOPT)", _ms(t_cold), f"{t_own / t_cold:.2g}", ""],
+         ["`solve_robot_motion`, warm-started (IPOPT, its own path)", _ms(t_own), "1", ""],
+         [f"`RobotPlanner.solve`, warm ({its:.0f} interior-point iterations)", _ms(t_fast),
+          f"{t_own / t_fast:.3g}", "≥ 5"]])
+    run.numbers.update({"robot cold s": t_cold, "robot IPOPT warm ms": t_own * 1e3,
+                        "robot planner warm ms": t_fast * 1e3,
+                        "IPOPT / robot planner": _ratio(rows, "own", "fast"),
+                        "robot planner J difference": err, "robot planner iterations": its})
+    _print_crocoddyl(rows, peers, cold_peers, t_cold, run)
 
 
 def _crocoddyl_variants(robot, gf, Xf):
@@ -273,7 +297,7 @@ def _crocoddyl_variants(robot, gf, Xf):
     return variants, cold
 
 
-def _print_crocoddyl(rows, peers, cold, t_cold):
+def _print_crocoddyl(rows, peers, cold, t_cold, run):
     """The peers' rows beside RobotPlanner's (medians of the per-round ratios: their time over
     RobotPlanner's, above 1 means RobotPlanner is faster)."""
     if not peers:
@@ -287,9 +311,11 @@ def _print_crocoddyl(rows, peers, cold, t_cold):
     print(f"{'solver':<28s} {'cold [s]':>9s} {'its':>5s} {'warm [s]':>9s} {'its':>5s} "
           f"{'ratio':>7s} {'goal miss [m]':>14s}")
     fast = statistics.median(t for t, _ in rows["fast"])
+    its = statistics.median(m.stats['iterations'] for _, m in rows['fast'])
     print(f"{'RobotPlanner (ours)':<28s} {t_cold:9.3f} {'IPOPT':>5s} {fast:9.4f} "
-          f"{statistics.median(m.stats['iterations'] for _, m in rows['fast']):5.0f} "
-          f"{1.0:7.2f} {'0 (hard)':>14s}")
+          f"{its:5.0f} {1.0:7.2f} {'0 (hard)':>14s}")
+    table = [["**`RobotPlanner`** (cold: `solve_robot_motion`, IPOPT)", _ms(t_cold), "",
+              f"**{_ms(fast)}**", f"{its:.0f}", "1", "0 (hard constraint)"]]
     for name in peers:
         t, first = cold[name]
         warm = statistics.median(s for s, _ in rows[name])
@@ -297,6 +323,15 @@ def _print_crocoddyl(rows, peers, cold, t_cold):
         miss = max(r["goal_distance"] for _, r in rows[name])
         print(f"{name:<28s} {t:9.3f} {first['iterations']:5d} {warm:9.4f} {its:5.0f} "
               f"{_ratio(rows, name, 'fast'):7.2f} {miss:14.1e}")
+        table.append([name, _ms(t), f"{first['iterations']}", _ms(warm), f"{its:.0f}",
+                      f"{_ratio(rows, name, 'fast'):.2g}", f"{miss:.1e} m"])
+        key = name.replace(",", "")
+        run.numbers.update({f"{key} warm ms": warm * 1e3, f"{key} cold s": t,
+                            f"{key} / robot planner": _ratio(rows, name, "fast")})
+    run.tables["crocoddyl"] = _record.markdown(
+        ["solver", "cold", "iterations", "warm re-solve", "iterations",
+         "its time / RobotPlanner's", "end effector from the goal"], table)
+    run.rounds += f", crocoddyl {crocoddyl.__version__}"
 
 
 def main():
@@ -304,9 +339,19 @@ def main():
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--fast-only", action="store_true", help="only the re-solve section")
     args = ap.parse_args()
+    import pinocchio as pin
+
     if args.fast_only:
-        fast_paths(args.quick)
+        run = _record.Run("ocp_fast", "the reference's median time / ours (IPOPT's, 1,000 "
+                          "`pin.aba` calls', a Crocoddyl solver's over our planner's), per round, "
+                          "median over the rounds", f"the variants interleaved in each of the "
+                          f"rounds (pinocchio {pin.__version__})",
+                          command="bench/bench_ocp.py --fast-only")
+        fast_paths(args.quick, run)
+        run.save(args.quick)
         return
+    run = _record.Run("ocp", "the reference's median time / ours (NLP reused)",
+                      "medians over the data sets")
     n_data = 5 if args.quick else 15
     data = cases(n_data)
 
@@ -337,6 +382,15 @@ def main():
     print(f"{'ours, cold (interval functions + NLP + solve)':<52s} {cold:11.4f} "
           f"{cold / med:8.2f} {first.stats['iterations']:11d}")
     print(f"{'ours, new N (NLP build + solve)':<52s} {cold_nlp:11.4f} {cold_nlp / med:8.2f}")
+    spline_rows = [["ours, NLP reused (`solve_spline`, total)", f"{med:.3g}", "1",
+                    f"{statistics.median(iters):.0f}"],
+                   ["  of which inside IPOPT", f"{statistics.median(ipopt_wall):.3g}",
+                    f"{statistics.median(ipopt_wall) / med:.2f}", ""],
+                   ["ours, cold (interval functions + NLP + solve)", f"{cold:.3g}",
+                    f"{cold / med:.3g}", f"{first.stats['iterations']}"],
+                   ["ours, new N (NLP build + solve)", f"{cold_nlp:.3g}",
+                    f"{cold_nlp / med:.3g}", ""]]
+    run.numbers.update({"reused s": med, "cold s": cold, "new N s": cold_nlp})
     for name, (build, solver) in reference_solvers().items():
         runs = [solve_reference(solver, c) for c in data[: max(3, n_data // 3)]]
         t = statistics.median(r[0] for r in runs)
@@ -345,6 +399,13 @@ def main():
         print(f"{'reference: ' + name + ', solve':<52s} {t:11.4f} {t / med:8.2f} "
               f"{statistics.median(r[2] for r in runs):11.0f}   (same optimum: rel. diff "
               f"{err:.1e})")
+        spline_rows += [[f"reference: {name}, build", f"{build:.3g}", f"{build / med:.3g}", ""],
+                        [f"reference: {name}, solve", f"{t:.3g}", f"{t / med:.3g}",
+                         f"{statistics.median(r[2] for r in runs):.0f}"]]
+        run.numbers[f"{name} solve / ours"] = t / med
+        run.numbers[f"{name} same optimum"] = err
+    run.tables["spline"] = _record.markdown(
+        ["variant", "median [s]", "this / ours (NLP reused)", "iterations"], spline_rows)
 
     n_cases = 8 if args.quick else 40
     t_serial, _ = timed(study.run, n_cases, seed=1, workers=1, progress=False)
@@ -353,7 +414,10 @@ def main():
     print(f"{'serial':<52s} {t_serial / n_cases:11.4f} {1.0:8.2f}")
     print(f"{f'{os.cpu_count()} processes':<52s} {t_par / n_cases:11.4f} "
           f"{t_par / t_serial:8.2f}")
-    fast_paths(args.quick)
+    run.numbers.update({"study cases": n_cases, "study serial s per case": t_serial / n_cases,
+                        "study parallel s per case": t_par / n_cases})
+    fast_paths(args.quick, run)
+    run.save(args.quick)
 
 
 if __name__ == "__main__":

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import time
 
+import _record  # bench/_record.py (the script's folder is on the path)
 import numpy as np
 import pinocchio as pin
 from bench_controller import NumpyController
@@ -66,6 +67,9 @@ def python_loop(robot, refs, x0, steps):
 
 
 def main() -> None:
+    run_record = _record.Run("sim", "the Python loop's wall time / this row's", "the generated "
+                             "C call: median of 5 runs; timed in C: median of 5 repeats; the "
+                             f"Python loop: one {PY_SECONDS:g} s run, scaled")
     robot = mobile_manipulator()
     curve = reference_curve(robot)
     q0 = sim.PAPER_Q0 + sim.PAPER_INITIAL_ERROR
@@ -97,6 +101,19 @@ def main() -> None:
                     ("generated C, timed in C (codegen.time_c)", c_loop),
                     (f"Python loop, pin.aba + numpy (1 s run x {steps // py_steps})", py)):
         print(f"{name:<46}{t:>10.4f}{DURATION / t:>13.0f}{py / t:>11.1f}")
+    rows = [("generated C, one call from Python (ctypes)", wall, "≥ 100x real time, ≥ 20x "
+             "Python"), ("generated C, timed in C (`codegen.time_c`)", c_loop, ""),
+            (f"Python loop, `pin.aba` + numpy ({PY_SECONDS:g} s run × {steps // py_steps})", py,
+             "")]
+    run_record.tables["main"] = _record.markdown(
+        ["simulation", "wall [s]", "× real time", "Python loop / this", "targets"],
+        [[name, f"{t:.3g}", f"{DURATION / t:.0f}", f"{py / t:.3g}x", target]
+         for name, t, target in rows])
+    run_record.numbers.update({
+        "real time factor": DURATION / wall, "ratio": py / wall, "C step us": 1e6 * wall / steps,
+        "Python step us": 1e6 * py / steps, "C timed in C step us": 1e6 * c_loop / steps,
+        "agreement": float(diff)})
+    run_record.save()
     print(f"per step: C {1e6 * wall / steps:.2f} us, Python {1e6 * py / steps:.0f} us; "
           f"state after {PY_SECONDS:g} s, Python loop vs generated C: {diff:.1e}; final pose "
           f"error {res.pose_error_angle[-1]:.1e} rad, {res.pose_error_translation[-1]:.1e} m "

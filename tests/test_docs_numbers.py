@@ -69,7 +69,7 @@ def test_a_data_file_states_its_run(path):
                 "tables", "numbers"):
         assert record.get(key) not in (None, "", [], {}), f"{path.name}: no {key}"
     assert re.fullmatch(r"\d{4}-\d\d-\d\d \d\d:\d\d UTC", record["date"])
-    assert (DOCS.parent / record["script"]).is_file()
+    assert (DOCS.parent / record["script"].split()[0]).is_file()
     for name, table in record["tables"].items():
         lines = table.splitlines()
         assert len(lines) >= 3 and set(lines[1]) <= set("|-: "), f"{path.name}: {name}"
