@@ -27,6 +27,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import _record  # bench/_record.py (the script's folder is on the path)
 import casadi as ca
 import numpy as np
 import pinocchio as pin
@@ -112,6 +113,8 @@ def main(argv=None) -> None:
     parser.add_argument("--quick", action="store_true", help="fewer inputs and rounds")
     args = parser.parse_args(argv)
     n_se3, n_dyn, rounds = (10_000, 1_000, 5) if args.quick else (100_000, 10_000, 11)
+    run = _record.Run("native", "Pinocchio's C++ time per evaluation / our generated C's, both "
+                      "called from the same C++ loop", f"medians of {rounds} rounds")
     robot = mobile_manipulator()
     functions = [se3.exp.function(), se3.log.function(), robot.function("forward_dynamics")]
     with tempfile.TemporaryDirectory() as tmp:
@@ -134,12 +137,20 @@ def main(argv=None) -> None:
     print("|---|---:|---:|---:|---:|")
     names = {"exp": "SE(3) exp (pinocchio::exp6)", "log": "SE(3) log (pinocchio::log6)",
              "aba": "forward dynamics, 9 joints (pinocchio::aba)"}
+    table = []
     for op, label in names.items():
         ours = times[(op, "generated C")]
         ref = next(v for (o, impl), v in times.items() if o == op and impl.startswith("pin"))
         kind, diff = diffs[op]
-        print(f"| {label} | {ours:,.1f} | {ref:,.1f} | {ref / ours:.2g}x | {diff:.1e}"
-              f"{' (relative)' if 'rel' in kind else ''} |")
+        table.append([label, f"{ours:,.1f}", f"{ref:,.1f}", f"{ref / ours:.2g}x",
+                      f"{diff:.1e}{' (relative)' if 'rel' in kind else ''}"])
+        print("| " + " | ".join(table[-1]) + " |")
+        run.numbers[f"{op} ratio"] = ref / ours
+        run.numbers[f"{op} C ns"] = ours
+    run.tables["main"] = _record.markdown(
+        ["operation", "generated C [ns]", "Pinocchio C++ [ns]", "Pinocchio / generated C",
+         "largest difference"], table)
+    run.save(args.quick)
 
 
 if __name__ == "__main__":

@@ -242,6 +242,9 @@ def _key_numbers(runs, rows) -> dict:
         out[f"{label}: peak torque / effort limit (commanded)"] = r["peak_torque_ratio"]
         out[f"{label}: peak torque / effort limit (unclipped)"] = r["peak_unclipped_torque_ratio"]
         out[f"{label}: max rotation error after 1 s [deg]"] = r["max_rotation_after_1s_deg"]
+        out[f"{label}: deepest past the limit [deg]"] = r["max_excursion_deg"]
+        out[f"{label}: time beyond the limit [s]"] = r["time_beyond_limit_s"]
+        out[f"{label}: peak torque / effort limit (applied)"] = r["peak_applied_torque_ratio"]
     for key in cases.LIMIT_CASES:
         if (key, "mujoco") in runs:
             a, b = runs[(key, "symse3")], runs[(key, "mujoco")]

@@ -19,6 +19,7 @@ when a step failed or a claim of the paper (or a consistency check) did not hold
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import subprocess
 import sys
@@ -74,6 +75,9 @@ def _reproduce(args) -> int:
             raise UserError(f"unknown step(s) {', '.join(unknown)}; available: "
                             f"{', '.join(names)}")
         names = [s for s in names if any(s.startswith(n) for n in args.only)]
+    if args.record and (args.quick or args.only or not (REPO / "docs" / "data").is_dir()):
+        raise UserError("--record needs a full run (no --quick, no --only) from a clone of the "
+                        "repository (its docs/data/ folder)")
     _need_compiler("symse3 reproduce")  # the simulator and IK steps run generated C
     _writable_folder(out)
     conditions = report.RunConditions.now()
@@ -94,11 +98,30 @@ def _reproduce(args) -> int:
         for s in sections:
             print(f"  {s.name:<32s} {s.seconds:7.1f} s  {s.status}")
         print(f"wrote {len(sections)} steps and {written[0]} (+ .html) in {total:.0f} s")
+    if args.record:
+        print(f"wrote {_record(sections, out, conditions.ended(), total)}")
     if report.failed(sections, args.quick):
         print(f"symse3: the reproduction failed: see the verdict of {written[1]}",
               file=sys.stderr)
         return 1
     return 0
+
+
+def _record(sections, out: Path, conditions, total: float) -> Path:
+    """The numbers of every step that ran, with the run's conditions, into the repository's
+    ``docs/data/reproduction.json``: the one source of the reproduction's figures that the
+    documentation quotes (``{{ repro STEP | KEY }}``, docs/_hooks/numbers.py)."""
+    steps = {s.name: json.loads((out / f"{s.name}.json").read_text()) for s in sections
+             if s.status == "done" and (out / f"{s.name}.json").is_file()}
+    steps["timing"] = {"total seconds": total,
+                       **{f"{s.name} seconds": s.seconds for s in sections}}
+    record = {"command": "symse3 reproduce --record", "commit": conditions.commit,
+              "date": conditions.date, "cpu": conditions.cpu, "cores": conditions.cores,
+              "load": [conditions.load_start, conditions.load_end],
+              "versions": conditions.versions, "steps": steps}
+    path = REPO / "docs" / "data" / "reproduction.json"
+    path.write_text(json.dumps(record, indent=1, ensure_ascii=False) + "\n")
+    return path
 
 
 def _step(name: str, out: Path, args):
@@ -290,6 +313,10 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--quick", action="store_true", help="smaller studies (for smoke tests)")
     r.add_argument("--quiet", action="store_true",
                    help="no progress bars and no summary (errors are still printed)")
+    r.add_argument("--record", action="store_true",
+                   help="also write the numbers into docs/data/reproduction.json (from a clone "
+                        "of the repository, a full run of every step): the documentation's "
+                        "source of them")
     r.set_defaults(run=_reproduce)
 
     b = sub.add_parser("bench", help="run the benchmark scripts in bench/ and print their tables",

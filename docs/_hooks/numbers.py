@@ -9,6 +9,10 @@ tables, key numbers and the conditions of the run. In a page,
   ``.3g``) becomes one number of it;
 * ``{{ bench NAME conditions }}`` becomes the conditions line alone.
 
+The reproduction writes ``docs/data/reproduction.json`` (``symse3 reproduce --record``: every
+step's numbers and the run's conditions); ``{{ repro STEP | KEY }}`` (or ``... :FORMAT }}``)
+becomes one of them, ``{{ repro conditions }}`` the run's conditions.
+
 An unknown file, table or key fails the build (the site is built with ``--strict``), so a page
 cannot quote a number that no run measured; ``tests/test_docs_numbers.py`` checks that no page
 types a benchmark figure by hand.
@@ -26,6 +30,7 @@ from mkdocs.exceptions import PluginError
 DATA = Path(__file__).resolve().parents[1] / "data"
 TABLE = re.compile(r"<!-- bench: (\w+) (\w+) -->")
 NUMBER = re.compile(r"\{\{ bench (\w+) ([^}:]+?)(?: :([^}]+))? \}\}")
+REPRO = re.compile(r"\{\{ repro (?:conditions|(\w+) \| (.+?)(?: :([^ }]+))?) \}\}")
 
 
 @functools.cache
@@ -62,12 +67,39 @@ def table(name: str, which: str) -> str:
     return f"{conditions(name)}\n\n{r['tables'][which]}"
 
 
+@functools.cache
+def reproduction() -> dict:
+    path = DATA / "reproduction.json"
+    if not path.is_file():
+        raise PluginError(f"no {path.name}: run symse3 reproduce --record from the repository")
+    return json.loads(path.read_text())
+
+
+def repro(step: str | None, key: str | None, spec: str | None) -> str:
+    r = reproduction()
+    if step is None:
+        lo, hi = r["load"]
+        return (f"*Measured by `{r['command']}` on {r['date']} (commit {r['commit']}), "
+                f"{r['cpu']}, {r['cores']} cores, load average {lo:.2f} at the start and "
+                f"{hi:.2f} at the end.*")
+    numbers = r["steps"].get(step)
+    if numbers is None:
+        raise PluginError(f"reproduction.json has no step {step!r}")
+    if key not in numbers:
+        raise PluginError(f"reproduction.json, step {step}: no number {key!r}")
+    return format(numbers[key], spec or ".3g")
+
+
 def render(markdown: str) -> str:
     """The page with its markers replaced (module docstring)."""
     markdown = TABLE.sub(lambda m: table(m.group(1), m.group(2)), markdown)
-    return NUMBER.sub(lambda m: number(m.group(1), m.group(2).strip(), m.group(3)), markdown)
+    markdown = NUMBER.sub(lambda m: number(m.group(1), m.group(2).strip(), m.group(3)),
+                          markdown)
+    return REPRO.sub(lambda m: repro(m.group(1), m.group(2) and m.group(2).strip(),
+                                     m.group(3)), markdown)
 
 
 def on_page_markdown(markdown, page, config, files):
     record.cache_clear()   # a rebuild (mkdocs serve) reads new runs
+    reproduction.cache_clear()
     return render(markdown)
