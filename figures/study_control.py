@@ -253,6 +253,20 @@ def _key_numbers(rows) -> dict:
     return {f"{STEM}: {k}": v for k, v in out.items()}
 
 
+def _cells(rows) -> dict:
+    """Per (reference, disturbance, controller): the RMS errors started on the reference and
+    the final translation error from the initial error."""
+    out = {}
+    for (ref, start, d, c), r in _lookup(rows).items():
+        if start == "on_reference":
+            out[f"{STEM}: {ref} on ref., {d}, {c}: RMS translation [mm]"] = r["rms_translation_mm"]
+            out[f"{STEM}: {ref} on ref., {d}, {c}: RMS rotation [deg]"] = r["rms_rotation_deg"]
+        else:
+            out[f"{STEM}: {ref} init. err., {d}, {c}: final translation [mm]"] = \
+                r["final_translation_mm"]
+    return out
+
+
 SUMMARY = [("on_reference", "rms_translation_mm", "RMS translation on ref. [mm]"),
            ("initial_error", "final_translation_mm", "final translation from init. err. [mm]")]
 
@@ -281,4 +295,7 @@ def make(out: Path, quick: bool = False) -> list[Path]:
     json_path = out / f"{STEM}.json"
     json_path.write_text(json.dumps(_key_numbers(rows), indent=1))
     paths.append(json_path)
+    # every run's error measures for the documentation's tables (symse3 reproduce --record);
+    # not one of the report's numbers
+    (out / f"{STEM}_cells.json").write_text(json.dumps(_cells(rows), indent=1))
     return paths + _heat_figure(rows, out) + _torque_figure(rows, out)

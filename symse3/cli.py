@@ -113,6 +113,10 @@ def _record(sections, out: Path, conditions, total: float) -> Path:
     documentation quotes (``{{ repro STEP | KEY }}``, docs/_hooks/numbers.py)."""
     steps = {s.name: json.loads((out / f"{s.name}.json").read_text()) for s in sections
              if s.status == "done" and (out / f"{s.name}.json").is_file()}
+    for name, numbers in steps.items():   # a step's numbers for the documentation only
+        cells = out / f"{name}_cells.json"
+        if cells.is_file():
+            numbers.update(json.loads(cells.read_text()))
     steps["timing"] = {"total seconds": total,
                        **{f"{s.name} seconds": s.seconds for s in sections}}
     record = {"command": "symse3 reproduce --record", "commit": conditions.commit,
