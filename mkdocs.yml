@@ -102,3 +102,4 @@ nav:
       - symse3.cfunction: api/cfunction.md
       - symse3.codegen_robot: api/codegen_robot.md
       - symse3.report: api/report.md
+      - symse3.figures: api/figures.md

@@ -36,7 +36,11 @@ class StepSkipped(Exception):
 
 
 def steps() -> list[str]:
-    """Names of the figure and study modules, in the order they are run."""
+    """Names of the figure and study modules, in the order they are run.
+
+    >>> steps()[:2], "study_friction" in steps()
+    (['fig02_aligned', 'fig03_generic'], True)
+    """
     names = [m.name for m in pkgutil.iter_modules(__path__)]
     return sorted(n for n in names if n.startswith(("fig", "study")))
 
@@ -62,10 +66,47 @@ def _silenced():
 
 def run(name: str, out: Path, quick: bool = False, quiet: bool = False) -> list[Path]:
     """Run one figure or study module and return the files it wrote (StepSkipped if it needs
-    a package that is not installed).
+    a package that is not installed): what ``symse3 reproduce --only NAME`` does for one step,
+    without the report.
 
-    ``quiet``: silence the step's progress bars and printed output (``symse3 reproduce
-    --quiet``); warnings and errors still reach stderr.
+    Parameters
+    ----------
+    name : str
+        A step of :func:`steps`, e.g. ``"fig06_initial"`` (the paper's Figure 6) or
+        ``"study_friction"``.
+    out : pathlib.Path
+        The folder to write into (created if needed).
+    quick : bool
+        Shorter runs and smaller studies (a smoke test).
+    quiet : bool
+        Silence the step's progress bars and printed output (``symse3 reproduce --quiet``);
+        warnings and errors still reach stderr.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written: PNG and PDF for each figure, CSV tables, one JSON file of the
+        numbers the step measured (its keys are the report's numbers).
+
+    Raises
+    ------
+    StepSkipped
+        The step needs an optional package that is not installed (the message says how to
+        install it).
+    ModuleNotFoundError
+        ``name`` is not a step.
+
+    Examples
+    --------
+    >>> import json, tempfile
+    >>> from pathlib import Path
+    >>> out = Path(tempfile.mkdtemp())
+    >>> files = run("fig06_initial", out, quiet=True)
+    >>> sorted(p.suffix for p in files)
+    ['.json', '.pdf', '.png']
+    >>> numbers = json.loads((out / "fig06_initial.json").read_text())
+    >>> 1.0 < numbers["fig06_initial_condition"] < 2.0
+    True
     """
     module = importlib.import_module(f"{__name__}.{name}")
     needs = getattr(module, "NEEDS", None)
