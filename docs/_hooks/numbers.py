@@ -6,7 +6,8 @@ tables, key numbers and the conditions of the run. In a page,
 * ``<!-- bench: NAME TABLE -->`` becomes that table, under a line with the run's conditions
   (date, CPU, cores, load, rounds, and what every ratio divides by what);
 * ``{{ bench NAME KEY }}`` (or ``{{ bench NAME KEY :FORMAT }}``, a Python format spec, default
-  ``.3g``) becomes one number of it;
+  ``.3g``, or ``s2``/``s3``: that many significant digits without an exponent for large
+  numbers, 127 rather than 1.3e+02) becomes one number of it;
 * ``{{ bench NAME conditions }}`` becomes the conditions line alone.
 
 The reproduction writes ``docs/data/reproduction.json`` (``symse3 reproduce --record``: every
@@ -33,6 +34,13 @@ NUMBER = re.compile(r"\{\{ bench (\w+) ([^}:]+?)(?: :([^}]+))? \}\}")
 REPRO = re.compile(r"\{\{ repro (?:conditions|(\w+) \| (.+?)(?: :([^ }]+))?) \}\}")
 
 
+def _format(value, spec: str | None) -> str:
+    if spec in ("s2", "s3"):
+        digits = int(spec[1])
+        return f"{value:,.0f}" if abs(value) >= 10**digits else f"{value:.{digits}g}"
+    return format(value, spec or ".3g")
+
+
 @functools.cache
 def record(name: str) -> dict:
     path = DATA / f"bench_{name}.json"
@@ -56,7 +64,7 @@ def number(name: str, key: str, spec: str | None = None) -> str:
     if key not in r["numbers"]:
         raise PluginError(f"bench_{name}.json has no number {key!r}; it has "
                           f"{', '.join(r['numbers'])}")
-    return format(r["numbers"][key], spec or ".3g")
+    return _format(r["numbers"][key], spec)
 
 
 def table(name: str, which: str) -> str:
@@ -87,7 +95,7 @@ def repro(step: str | None, key: str | None, spec: str | None) -> str:
         raise PluginError(f"reproduction.json has no step {step!r}")
     if key not in numbers:
         raise PluginError(f"reproduction.json, step {step}: no number {key!r}")
-    return format(numbers[key], spec or ".3g")
+    return _format(numbers[key], spec)
 
 
 def render(markdown: str) -> str:
