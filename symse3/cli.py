@@ -99,6 +99,11 @@ def _reproduce(args) -> int:
             print(f"  {s.name:<32s} {s.seconds:7.1f} s  {s.status}")
         print(f"wrote {len(sections)} steps and {written[0]} (+ .html) in {total:.0f} s")
     if args.record:
+        missing = [s.name for s in sections if s.status != "done"]
+        if missing:   # the pages quote every step: a partial record would break the docs
+            print(f"symse3: --record: not written, steps not done: {', '.join(missing)}",
+                  file=sys.stderr)
+            return 1
         print(f"wrote {_record(sections, out, conditions.ended(), total)}")
     if report.failed(sections, args.quick):
         print(f"symse3: the reproduction failed: see the verdict of {written[1]}",
@@ -319,8 +324,8 @@ def parser() -> argparse.ArgumentParser:
                    help="no progress bars and no summary (errors are still printed)")
     r.add_argument("--record", action="store_true",
                    help="also write the numbers into docs/data/reproduction.json (from a clone "
-                        "of the repository, a full run of every step): the documentation's "
-                        "source of them")
+                        "of the repository, a full run in which every step is done: install the "
+                        "test extra): the documentation's source of them")
     r.set_defaults(run=_reproduce)
 
     b = sub.add_parser("bench", help="run the benchmark scripts in bench/ and print their tables",
