@@ -145,6 +145,8 @@ def make(out: Path, quick: bool = False) -> list[Path]:
     keys = {k: full[k] for k in KEY_NUMBERS}
     (out / "study_ocp.json").write_text(json.dumps(keys, indent=1))
     paths.append(out / "study_ocp.json")
+    # the whole summary, for the documentation's table (symse3 reproduce --record)
+    (out / "study_ocp_cells.json").write_text(json.dumps(full, indent=1))
     paths += _excess_figure(rows, out)
     worst = max(rows, key=lambda r: r["excess_double_geodesic"])
     case = study.sample_cases(worst["case"] + 1, SEED)[worst["case"]]
