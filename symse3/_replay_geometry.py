@@ -125,9 +125,14 @@ def _kind(links, urdf: Path) -> str:
 
 
 def shapes(robot) -> list[tuple[int, dict, np.ndarray]]:
-    """The robot's URDF geometry as ``(body index, three.js geometry, 4x4 pose in the body's
-    frame)`` (body -1: the root); empty when the robot has no URDF or its URDF none."""
+    """The robot's URDF (or MJCF: :mod:`symse3._replay_mjcf`) geometry as ``(body index,
+    three.js geometry, 4x4 pose in the body's frame)`` (body -1: the root); empty when the
+    robot has no model file or its file no geometry."""
     urdf = getattr(robot, "source", None)
+    if urdf is not None and Path(urdf).suffix.lower() == ".xml":
+        from symse3 import _replay_mjcf  # noqa: PLC0415
+
+        return _replay_mjcf.shapes(robot, urdf, MAX_MESH_BYTES)
     if urdf is None or Path(urdf).suffix.lower() != ".urdf":
         return []
     urdf = Path(urdf)
