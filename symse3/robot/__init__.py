@@ -1,7 +1,8 @@
 """Robot models with symbolic kinematics and dynamics (paper Sections 5 and 6).
 
 ``Robot.from_urdf(path, tip_frame)`` loads a URDF through Pinocchio as its chain from the root
-to the tip (a tree's other joints locked; ``base="planar"`` adds a holonomic base);
+to the tip (a tree's other joints locked; ``base="planar"`` adds a holonomic base),
+``Robot.from_mjcf(path, tip_frame)`` an MJCF file or MuJoCo Menagerie folder the same way;
 :func:`mobile_manipulator` returns the shipped Puma 560 on a Nomad XR4000 base (docs/robot.md);
 :func:`to_mjcf` writes any of them as a MuJoCo model.
 """
