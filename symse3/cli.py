@@ -203,15 +203,19 @@ def _locks(items) -> dict[str, float] | None:
 def _codegen(args) -> int:
     from symse3 import codegen_robot
 
-    if args.urdf is not None and args.tip is None:
-        raise UserError("--tip FRAME is required with --urdf (the end-effector frame's name)")
+    if (args.urdf is not None or args.mjcf is not None) and args.tip is None:
+        raise UserError("--tip FRAME is required with --urdf and --mjcf (the end-effector "
+                        "frame's name)")
+    if args.urdf is not None and args.mjcf is not None:
+        raise UserError("give --urdf or --mjcf, not both")
     options = {"locked": _locks(args.lock), "base": args.base,
                "armature": None if args.armature is None else _numbers(args.armature,
                                                                         "--armature"),
                "gravity": None if args.gravity is None else _numbers(args.gravity, "--gravity", 3)}
     out = Path(args.out)
     _writable_folder(out)
-    paths = codegen_robot.generate(urdf=args.urdf, tip=args.tip, out=out, **options)
+    paths = codegen_robot.generate(urdf=args.urdf, tip=args.tip, out=out, mjcf=args.mjcf,
+                                   **options)
     for p in paths:
         print(p)
     return 0
@@ -278,6 +282,7 @@ examples:
   symse3 codegen                                         # shipped robot, into ./generated/
   symse3 codegen --out build/c
   symse3 codegen --urdf my_arm.urdf --tip tool0 --out build/c
+  symse3 codegen --mjcf mujoco_menagerie/universal_robots_ur5e --tip wrist_3_link --base planar
   symse3 codegen --urdf panda.urdf --tip panda_hand --lock panda_finger_joint1=0.02 \\
       --base planar --armature 0,0,0,0.1,0.1,0.1,0.1,0.05,0.05,0.05 --gravity 0,0,-9.81
   cc -O2 -c build/c/my_arm_symse3.c -o build/c/my_arm_symse3.o   # then link it with your loop"""
@@ -340,6 +345,8 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--urdf", metavar="PATH",
                    help="URDF of the robot, at least 6 free joints from its root to the tip "
                    "(default: the shipped robot)")
+    c.add_argument("--mjcf", metavar="PATH",
+                   help="instead of --urdf: an MJCF file or a MuJoCo Menagerie robot folder")
     c.add_argument("--tip", metavar="FRAME",
                    help="end-effector frame (a link or frame name of the URDF; required with "
                    "--urdf)")

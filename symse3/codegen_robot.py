@@ -48,12 +48,22 @@ __all__ = ["generate", "functions_for"]
 WEIGHTING = "inertia_diagonal"
 
 
-def _robot(urdf, tip, locked=None, base=None, armature=None, gravity=None):
+def _robot(urdf, tip, locked=None, base=None, armature=None, gravity=None, mjcf=None):
     from symse3.robot import URDF_PATH, Robot, mobile_manipulator, parameters
 
     options = {"locked": locked, "armature": armature}
     if gravity is not None:
         options["gravity"] = gravity
+    if mjcf is not None:
+        if urdf is not None:
+            raise ValueError("give a URDF or an MJCF file, not both")
+        if tip is None:
+            raise ValueError("--tip: the end-effector frame (a body or site) is required with "
+                             "--mjcf")
+        try:
+            return Robot.from_mjcf(mjcf, tip, base=base, **options)
+        except ValueError as err:  # keep the CLI's message on one line
+            raise ValueError(" ".join(str(err).split())) from None
     if urdf is None:
         if base is not None:
             raise ValueError("base: the shipped mobile manipulator has its holonomic base "
@@ -105,14 +115,16 @@ def _writable(out: Path) -> None:
 
 
 def generate(urdf=None, tip=None, out=Path("generated"), *, locked=None, base=None,
-             armature=None, gravity=None) -> list[Path]:
+             armature=None, gravity=None, mjcf=None) -> list[Path]:
     """Write the C code of the controllers, dynamics and simulator step of a robot.
 
-    ``urdf=None``: the shipped mobile manipulator (``tip`` optional: another frame of it as the
-    end effector); else a URDF and its end-effector frame ``tip``. ``locked`` (dict joint ->
-    value), ``base`` (None or "planar"), ``armature`` (per free joint) and ``gravity`` are those
-    of :meth:`symse3.robot.Robot.from_urdf`. Writes ``<robot>_symse3.c`` and
-    ``<robot>_symse3.h`` into ``out`` (created if needed) and returns their paths. Raises
+    ``urdf=None`` and ``mjcf=None``: the shipped mobile manipulator (``tip`` optional: another
+    frame of it as the end effector); else a URDF (or an MJCF file or MuJoCo Menagerie folder,
+    ``mjcf``) and its end-effector frame ``tip``. ``locked`` (dict joint -> value), ``base``
+    (None or "planar"), ``armature`` (per free joint) and ``gravity`` are those of
+    :meth:`symse3.robot.Robot.from_urdf` (:meth:`~symse3.robot.Robot.from_mjcf`). Writes
+    ``<robot>_symse3.c`` and ``<robot>_symse3.h`` into ``out`` (created if needed) and returns
+    their paths. Raises
     FileNotFoundError for a missing URDF and ValueError (one line) for a URDF that cannot be
     modelled, an unknown frame, fewer than 6 free joints, or an output folder that cannot be
     written.
@@ -123,7 +135,7 @@ def generate(urdf=None, tip=None, out=Path("generated"), *, locked=None, base=No
     ['mobile_manipulator_symse3.c', 'mobile_manipulator_symse3.h']
     """
     out = Path(out)
-    robot = _robot(urdf, tip, locked, base, armature, gravity)
+    robot = _robot(urdf, tip, locked, base, armature, gravity, mjcf)
     functions = functions_for(robot)
     _writable(out)
     name = f"{robot.name}_symse3"

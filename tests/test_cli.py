@@ -154,6 +154,26 @@ def test_codegen_for_a_users_serial_urdf(tmp_path):
         assert name in header, name
 
 
+def test_codegen_for_an_mjcf_arm(tmp_path):
+    """``--mjcf``: an MJCF file's chain (here six hinges, on a planar base), and clear errors."""
+    links = "".join(f'<body name="b{k}" pos="0.2 0 0"><joint name="h{k}" axis="{axis}"/>'
+                    '<geom type="capsule" fromto="0 0 0 0.2 0 0" size="0.02" mass="1"/>'
+                    for k, axis in enumerate(("0 0 1", "0 1 0", "0 1 0", "1 0 0", "0 1 0",
+                                              "1 0 0")))
+    xml = f'<mujoco><worldbody>{links}<site name="tool"/>{"</body>" * 6}</worldbody></mujoco>'
+    (tmp_path / "arm.xml").write_text(xml)
+    proc = symse3("codegen", "--mjcf", "arm.xml", "--tip", "tool", "--base", "planar", "--out",
+                  "gen", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["gen/arm_symse3.c", "gen/arm_symse3.h"]
+    assert "arm_ws_dynamic_inertia_diagonal(" in (tmp_path / "gen" / "arm_symse3.h").read_text()
+    proc = symse3("codegen", "--mjcf", "arm.xml", "--out", "gen", cwd=tmp_path)
+    assert_one_line_error(proc, "--tip FRAME is required")
+    proc = symse3("codegen", "--mjcf", "arm.xml", "--urdf", "x.urdf", "--tip", "tool",
+                  cwd=tmp_path)
+    assert_one_line_error(proc, "not both")
+
+
 def test_codegen_for_a_tree_on_a_planar_base_with_locks_armature_gravity(tmp_path):
     """The tree's chain to 'tip' (2 joints, 'b1' locked) on a planar base: 5 joints, too few for
     the workspace controller; with the 6-joint chain of a serial arm on the base it works."""
