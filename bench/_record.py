@@ -3,39 +3,19 @@
 Each benchmark script prints its tables and also records them here, with the conditions of the
 run (date, CPU, cores, load at the start and the end, versions, number of rounds, and what its
 ratios divide by what). The documentation build inserts the tables and numbers into the pages
-(``docs/_hooks/site.py``: ``<!-- bench: NAME TABLE -->`` and ``{{ bench NAME KEY }}``), so that a
+(``docs/_hooks/numbers.py``: ``<!-- bench: NAME TABLE -->``, ``{{ bench NAME KEY }}``), so that a
 figure is typed nowhere and two pages cannot disagree. Commit the JSON with the pages.
 """
 
 from __future__ import annotations
 
 import json
-import os
-import platform
 import time
 from pathlib import Path
 
+from symse3._conditions import RunConditions
+
 DATA = Path(__file__).resolve().parent.parent / "docs" / "data"
-
-
-def cpu_model() -> str:
-    """The CPU's model name (Linux), else the platform's processor string."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
-
-
-def versions() -> dict[str, str]:
-    import casadi
-    import numpy
-    import pinocchio
-
-    return {"python": platform.python_version(), "casadi": casadi.__version__,
-            "pinocchio": pinocchio.__version__, "numpy": numpy.__version__}
 
 
 class Run:
@@ -49,7 +29,7 @@ class Run:
     def __init__(self, name: str, ratio: str, rounds: str, command: str | None = None):
         self.name, self.ratio, self.rounds = name, ratio, rounds
         self.command = command or f"bench/bench_{name}.py"
-        self.load_start = os.getloadavg()[0]
+        self.conditions = RunConditions.now()   # the same record as the report's header
         self.started = time.time()
         self.tables: dict[str, str] = {}
         self.numbers: dict[str, float] = {}
@@ -60,14 +40,13 @@ class Run:
         if quick:
             return None
         DATA.mkdir(parents=True, exist_ok=True)
-        record = {
-            "script": self.command,
-            "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime(self.started)),
-            "seconds": round(time.time() - self.started, 1),
-            "cpu": cpu_model(), "cores": os.cpu_count(),
-            "load": [round(self.load_start, 2), round(os.getloadavg()[0], 2)],
-            "versions": versions(), "rounds": self.rounds, "ratio": self.ratio,
-            "tables": self.tables, "numbers": self.numbers}
+        c = self.conditions.ended()
+        load = [None if v is None else round(v, 2) for v in (c.load_start, c.load_end)]
+        record = {"script": self.command, "commit": c.commit, "date": c.date,
+                  "seconds": round(time.time() - self.started, 1), "cpu": c.cpu,
+                  "cores": c.cores, "load": load, "versions": c.versions,
+                  "rounds": self.rounds, "ratio": self.ratio, "tables": self.tables,
+                  "numbers": self.numbers}
         path = DATA / f"bench_{self.name}.json"
         path.write_text(json.dumps(record, indent=1, ensure_ascii=False) + "\n")
         return path

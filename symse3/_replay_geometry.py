@@ -83,32 +83,52 @@ def read_mesh(path: Path) -> np.ndarray:
                        for i, w in enumerate(words) if w == "vertex"], dtype=np.float32)
 
 
+#: three.js cylinders lie along y; URDF's and MuJoCo's along z
+Z_TO_Y = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])
+
+
+def box(x: float, y: float, z: float) -> dict:
+    """A three.js box of full sides x, y, z."""
+    return {"type": "BoxGeometry", "width": x, "height": y, "depth": z}
+
+
+def sphere(radius: float) -> dict:
+    return {"type": "SphereGeometry", "radius": radius, "widthSegments": 16,
+            "heightSegments": 12}
+
+
+def cylinder(radius: float, length: float) -> dict:
+    """A three.js cylinder (along its y axis: turn it by :data:`Z_TO_Y`)."""
+    return {"type": "CylinderGeometry", "radiusTop": radius, "radiusBottom": radius,
+            "height": length, "radialSegments": 24}
+
+
+def points(xyz: np.ndarray, decimals: int = 5) -> dict:
+    """A three.js buffer geometry of (n, 3) points: triangle corners for a mesh, the vertices
+    of a line."""
+    return {"type": "BufferGeometry", "data": {"attributes": {"position": {
+        "itemSize": 3, "type": "Float32Array", "normalized": False,
+        "array": [round(float(v), decimals) for v in np.ravel(xyz)]}}}}
+
+
 def _geometry(element, urdf: Path):
     """(three.js geometry dict, 4x4 correction) of a URDF ``<geometry>``; None if unreadable."""
-    box, cylinder = element.find("box"), element.find("cylinder")
-    sphere, mesh = element.find("sphere"), element.find("mesh")
-    if box is not None:
-        x, y, z = (float(v) for v in box.get("size").split())
-        return {"type": "BoxGeometry", "width": x, "height": y, "depth": z}, np.eye(4)
-    if cylinder is not None:            # URDF cylinders lie along z, three.js ones along y
-        turn = np.eye(4)
-        turn[:3, :3] = [[1, 0, 0], [0, 0, -1], [0, 1, 0]]
-        r, h = float(cylinder.get("radius")), float(cylinder.get("length"))
-        return {"type": "CylinderGeometry", "radiusTop": r, "radiusBottom": r, "height": h,
-                "radialSegments": 24}, turn
-    if sphere is not None:
-        return {"type": "SphereGeometry", "radius": float(sphere.get("radius")),
-                "widthSegments": 16, "heightSegments": 12}, np.eye(4)
+    box_, cylinder_ = element.find("box"), element.find("cylinder")
+    sphere_, mesh = element.find("sphere"), element.find("mesh")
+    if box_ is not None:
+        return box(*(float(v) for v in box_.get("size").split())), np.eye(4)
+    if cylinder_ is not None:
+        return (cylinder(float(cylinder_.get("radius")), float(cylinder_.get("length"))),
+                Z_TO_Y)
+    if sphere_ is not None:
+        return sphere(float(sphere_.get("radius"))), np.eye(4)
     if mesh is not None:
         path = _resolve(mesh.get("filename", ""), urdf)
         if path is None or path.suffix.lower() not in _READABLE or not path.is_file():
             return None
         scale = np.eye(4)
         scale[:3, :3] = np.diag([float(v) for v in mesh.get("scale", "1 1 1").split()])
-        corners = read_mesh(path)
-        return {"type": "BufferGeometry", "data": {"attributes": {"position": {
-            "itemSize": 3, "type": "Float32Array", "normalized": False,
-            "array": [round(float(v), 5) for v in corners.ravel()]}}}}, scale
+        return points(read_mesh(path)), scale
     return None
 
 
@@ -132,7 +152,7 @@ def shapes(robot) -> list[tuple[int, dict, np.ndarray]]:
     if urdf is not None and Path(urdf).suffix.lower() == ".xml":
         from symse3 import _replay_mjcf  # noqa: PLC0415
 
-        return _replay_mjcf.shapes(robot, urdf, MAX_MESH_BYTES)
+        return _replay_mjcf.shapes(robot, urdf)
     if urdf is None or Path(urdf).suffix.lower() != ".urdf":
         return []
     urdf = Path(urdf)

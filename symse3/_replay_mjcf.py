@@ -16,10 +16,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from symse3 import _replay_geometry as geometry
+
 __all__ = ["shapes"]
-
-_TURN = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])  # z to y
-
 
 def _pose(pos, quat) -> np.ndarray:
     T = np.eye(4)
@@ -34,39 +33,31 @@ def _primitive(kind: int, size: np.ndarray) -> list[tuple[dict, np.ndarray]]:
     sphere 2, capsule 3, ellipsoid 4, cylinder 5, box 6 (mjtGeom); planes and height fields
     none."""
     r = float(size[0])
-    sphere = {"type": "SphereGeometry", "radius": r, "widthSegments": 16, "heightSegments": 12}
     if kind == 2:
-        return [(sphere, np.eye(4))]
+        return [(geometry.sphere(r), np.eye(4))]
     if kind == 4:   # a unit sphere scaled by the three semi-axes
-        unit = dict(sphere, radius=1.0)
-        return [(unit, np.diag([*map(float, size[:3]), 1.0]))]
-    if kind in (3, 5):   # along z in MuJoCo, along y in three.js; half-length size[1]
-        cylinder = {"type": "CylinderGeometry", "radiusTop": r, "radiusBottom": r,
-                    "height": 2 * float(size[1]), "radialSegments": 24}
-        out = [(cylinder, _TURN)]
+        return [(geometry.sphere(1.0), np.diag([*map(float, size[:3]), 1.0]))]
+    if kind in (3, 5):   # along z, half-length size[1]; a capsule has a sphere at each end
+        out = [(geometry.cylinder(r, 2 * float(size[1])), geometry.Z_TO_Y)]
         if kind == 3:
             for end in (1, -1):
                 cap = np.eye(4)
                 cap[2, 3] = end * float(size[1])
-                out.append((sphere, cap))
+                out.append((geometry.sphere(r), cap))
         return out
     if kind == 6:
-        x, y, z = (2 * float(v) for v in size[:3])
-        return [({"type": "BoxGeometry", "width": x, "height": y, "depth": z}, np.eye(4))]
+        return [(geometry.box(*(2 * float(v) for v in size[:3])), np.eye(4))]
     return []
 
 
-def _mesh(m, g: int) -> dict:
-    k = int(m.geom_dataid[g])
+def _mesh(m, geom: int) -> dict:
+    k = int(m.geom_dataid[geom])
     vertices = m.mesh_vert[m.mesh_vertadr[k]:m.mesh_vertadr[k] + m.mesh_vertnum[k]]
     faces = m.mesh_face[m.mesh_faceadr[k]:m.mesh_faceadr[k] + m.mesh_facenum[k]]
-    corners = np.asarray(vertices, dtype=np.float32)[faces.ravel()]
-    return {"type": "BufferGeometry", "data": {"attributes": {"position": {
-        "itemSize": 3, "type": "Float32Array", "normalized": False,
-        "array": [round(float(v), 5) for v in corners.ravel()]}}}}
+    return geometry.points(np.asarray(vertices, dtype=np.float32)[faces.ravel()])
 
 
-def shapes(robot, path, max_bytes: int) -> list[tuple[int, dict, np.ndarray]]:
+def shapes(robot, path) -> list[tuple[int, dict, np.ndarray]]:
     """``(body index, three.js geometry, 4x4 pose in the body's frame)`` of the robot's MJCF
     geoms (module docstring); body -1 is the root."""
     import mujoco  # noqa: PLC0415 (a default dependency, imported where used)
@@ -79,6 +70,7 @@ def shapes(robot, path, max_bytes: int) -> list[tuple[int, dict, np.ndarray]]:
         return sum(36 * int(m.mesh_facenum[m.geom_dataid[g]]) for g in geoms
                    if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH)
 
+    max_bytes = geometry.MAX_MESH_BYTES
     chosen = visual if visual and (mesh_bytes(visual) <= max_bytes or not collision) \
         else collision
     model, out, budget = robot.pin_model, [], max_bytes

@@ -54,17 +54,9 @@ def _robot(urdf, tip, locked=None, base=None, armature=None, gravity=None, mjcf=
     options = {"locked": locked, "armature": armature}
     if gravity is not None:
         options["gravity"] = gravity
-    if mjcf is not None:
-        if urdf is not None:
-            raise ValueError("give a URDF or an MJCF file, not both")
-        if tip is None:
-            raise ValueError("--tip: the end-effector frame (a body or site) is required with "
-                             "--mjcf")
-        try:
-            return Robot.from_mjcf(mjcf, tip, base=base, **options)
-        except ValueError as err:  # keep the CLI's message on one line
-            raise ValueError(" ".join(str(err).split())) from None
-    if urdf is None:
+    if urdf is not None and mjcf is not None:
+        raise ValueError("give a URDF or an MJCF file, not both")
+    if urdf is None and mjcf is None:
         if base is not None:
             raise ValueError("base: the shipped mobile manipulator has its holonomic base "
                              "already (base_x, base_y, base_yaw); use base with --urdf")
@@ -74,13 +66,14 @@ def _robot(urdf, tip, locked=None, base=None, armature=None, gravity=None, mjcf=
             options["armature"] = dict(zip(parameters.JOINT_NAMES, parameters.ARMATURE,
                                            strict=True))
         return Robot.from_urdf(URDF_PATH, tip or parameters.TIP_FRAME, **options)
+    kind = "--urdf" if mjcf is None else "--mjcf"
     if tip is None:
-        raise ValueError("--tip: the end-effector frame is required with --urdf")
-    path = Path(urdf)
-    if not path.is_file():
-        raise FileNotFoundError(f"URDF file not found: {path}")
+        raise ValueError(f"--tip: the end-effector frame is required with {kind}")
+    if urdf is not None and not Path(urdf).is_file():
+        raise FileNotFoundError(f"URDF file not found: {Path(urdf)}")
+    load = Robot.from_urdf if mjcf is None else Robot.from_mjcf
     try:
-        return Robot.from_urdf(path, tip, base=base, **options)
+        return load(Path(urdf if mjcf is None else mjcf), tip, base=base, **options)
     except ValueError as err:  # keep the CLI's message on one line
         raise ValueError(" ".join(str(err).split())) from None
 

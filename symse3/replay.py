@@ -98,16 +98,12 @@ def _cylinder(a, b, radius: float, color: int) -> dict | None:
     x /= np.linalg.norm(x)
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = np.column_stack([x, y, np.cross(x, y)]), (np.asarray(a) + b) / 2
-    return _mesh({"type": "CylinderGeometry", "radiusTop": radius, "radiusBottom": radius,
-                  "height": length, "radialSegments": 24}, color, T)
+    return _mesh(geometry.cylinder(radius, length), color, T)
 
 
 def _line(points: np.ndarray, color: int, segments: bool = False) -> dict:
-    geometry = {"type": "BufferGeometry", "data": {"attributes": {"position": {
-        "itemSize": 3, "type": "Float32Array", "normalized": False,
-        "array": [round(float(v), 6) for v in np.asarray(points, float).ravel()]}}}}
-    return _mesh(geometry, color, kind="LineSegments" if segments else "Line",
-                 material="LineBasicMaterial")
+    return _mesh(geometry.points(points, decimals=6), color,
+                 kind="LineSegments" if segments else "Line", material="LineBasicMaterial")
 
 
 def _body_shapes(robot, scale: float) -> list[list[dict]]:
@@ -118,16 +114,12 @@ def _body_shapes(robot, scale: float) -> list[list[dict]]:
     for i, joint in enumerate(chain.joints):
         nxt = (chain.joints[i + 1].placement[:3, 3] if i + 1 < chain.n
                else chain.tip_placement[:3, 3] if chain.tip_joint == i else np.zeros(3))
-        body = [_mesh({"type": "SphereGeometry", "radius": 1.6 * scale, "widthSegments": 16,
-                       "heightSegments": 12}, _COLORS["joint"])]
+        body = [_mesh(geometry.sphere(1.6 * scale), _COLORS["joint"])]
         if joint.name == "base_yaw":         # the holonomic base: a disc up to the deck
             height = max(float(nxt[2]), 2 * scale)
-            T = np.eye(4)
-            T[:3, :3] = [[1, 0, 0], [0, 0, -1], [0, 1, 0]]          # y axis -> z axis
+            T = geometry.Z_TO_Y.copy()
             T[2, 3] = height / 2
-            body.append(_mesh({"type": "CylinderGeometry", "radiusTop": 12 * scale,
-                               "radiusBottom": 12 * scale, "height": height,
-                               "radialSegments": 32}, _COLORS["base"], T))
+            body.append(_mesh(geometry.cylinder(12 * scale, height), _COLORS["base"], T))
         else:
             link = _cylinder(np.zeros(3), nxt, scale, _COLORS["link"])
             if link is not None:

@@ -8,7 +8,6 @@ tables, key numbers and the conditions of the run. In a page,
 * ``{{ bench NAME KEY }}`` (or ``{{ bench NAME KEY :FORMAT }}``, a Python format spec, default
   ``.3g``, or ``s2``/``s3``: that many significant digits without an exponent for large
   numbers, 127 rather than 1.3e+02) becomes one number of it;
-* ``{{ bench NAME conditions }}`` becomes the conditions line alone.
 
 The reproduction writes ``docs/data/reproduction.json`` (``symse3 reproduce --record``: every
 step's numbers and the run's conditions); ``{{ repro STEP | KEY }}`` (or ``... :FORMAT }}``)
@@ -59,8 +58,6 @@ def conditions(name: str) -> str:
 
 def number(name: str, key: str, spec: str | None = None) -> str:
     r = record(name)
-    if key == "conditions":
-        return conditions(name)
     if key not in r["numbers"]:
         raise PluginError(f"bench_{name}.json has no number {key!r}; it has "
                           f"{', '.join(r['numbers'])}")

@@ -88,8 +88,6 @@ def _inertia(spec) -> pin.Inertia:
 
 
 def _full_model(tree: urdf.UrdfTree, path, base) -> pin.Model:
-    if base not in (None, "planar"):
-        raise ValueError(f"base: expected None or 'planar', got {base!r}")
     if base == "planar" and tree.planar_root is not None:
         raise ValueError(f"the URDF already has a planar root joint ({tree.planar_root.name!r}), "
                          "read as base_x, base_y, base_yaw: drop base='planar'")
@@ -215,12 +213,6 @@ def _reduced(model: pin.Model, lock: list[int], q: np.ndarray) -> pin.Model:
     return reduced
 
 
-def _full_mjcf_model(tree: mjcf_tree.MjcfTree, base) -> pin.Model:
-    if base not in (None, "planar"):
-        raise ValueError(f"base: expected None or 'planar', got {base!r}")
-    return mjcf_tree.model(tree, None if base is None else planar_base_joint(), _BASE)
-
-
 def reduce(path, tip_frame: str, locked=None, base=None, base_inertia=None, *,
            mjcf: bool = False) -> Reduction:
     """The model of the URDF (or, ``mjcf=True``, the MJCF file: ``mjcf_tree.py``) at ``path``
@@ -231,9 +223,11 @@ def reduce(path, tip_frame: str, locked=None, base=None, base_inertia=None, *,
     added to the base body (the URDF's root link) with a planar base. ValueError, naming the
     way out, for anything that cannot be modelled.
     """
+    if base not in (None, "planar"):
+        raise ValueError(f"base: expected None or 'planar', got {base!r}")
     if mjcf:
         tree = mjcf_tree.read(path)
-        model = _full_mjcf_model(tree, base)
+        model = mjcf_tree.model(tree, None if base is None else planar_base_joint(), _BASE)
     else:
         tree = urdf.read(path)
         model = _full_model(tree, path, base)
