@@ -82,24 +82,33 @@ nav:
       - Workspace vs joint control (Figures 9–10, study): study-control.md
       - Concurrency and caching: concurrency.md
   - Benchmarks: benchmarks.md
+  - Architecture: architecture.md
   - API reference:
-      - symse3.so3: api/so3.md
-      - symse3.se3: api/se3.md
-      - symse3.metric: api/metric.md
-      - symse3.casteljau: api/casteljau.md
-      - symse3.ocp: api/ocp.md
-      - symse3.robot: api/robot.md
-      - symse3.ik: api/ik.md
-      - symse3.redundancy: api/redundancy.md
-      - symse3.control: api/control.md
-      - symse3.sim: api/sim.md
-      - symse3.sim_step: api/sim_step.md
-      - symse3.sim_run: api/sim_run.md
-      - symse3.limits: api/limits.md
-      - symse3.sim_mujoco: api/sim_mujoco.md
-      - symse3.replay: api/replay.md
-      - symse3.codegen: api/codegen.md
-      - symse3.cfunction: api/cfunction.md
-      - symse3.codegen_robot: api/codegen_robot.md
-      - symse3.report: api/report.md
-      - symse3.figures: api/figures.md
+      - Lie groups:
+          - symse3.so3: api/so3.md
+          - symse3.se3: api/se3.md
+      - Metric and curves:
+          - symse3.metric: api/metric.md
+          - symse3.casteljau: api/casteljau.md
+      - Robot and control:
+          - symse3.robot: api/robot.md
+          - symse3.redundancy: api/redundancy.md
+          - symse3.limits: api/limits.md
+          - symse3.control: api/control.md
+      - IK and optimal control:
+          - symse3.ik: api/ik.md
+          - symse3.ocp: api/ocp.md
+      - Simulator:
+          - symse3.sim: api/sim.md
+          - symse3.sim.step: api/sim.step.md
+          - symse3.sim.run: api/sim.run.md
+          - symse3.sim.mujoco_plant: api/sim.mujoco_plant.md
+      - Code generation:
+          - symse3.codegen: api/codegen.md
+          - symse3.codegen.cfunction: api/codegen.cfunction.md
+          - symse3.codegen.compiler: api/codegen.compiler.md
+          - symse3.codegen_robot: api/codegen_robot.md
+      - Figures, report, replay:
+          - symse3.figures: api/figures.md
+          - symse3.report: api/report.md
+          - symse3.replay: api/replay.md

@@ -13,7 +13,7 @@ import json
 import time
 from pathlib import Path
 
-from symse3._conditions import RunConditions
+from symse3.report.conditions import RunConditions
 
 DATA = Path(__file__).resolve().parent.parent / "docs" / "data"
 

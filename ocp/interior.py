@@ -41,12 +41,24 @@ import numpy as np
 
 from symse3 import codegen
 from symse3.ocp import _kernels, _stages, riccati
+from symse3.ocp._interior_bounds import (
+    _DUALS,
+    _bounds,
+    _Group,
+    _largest,
+    _mean,
+    _moved,
+    _pack_bounds,
+    _pack_duals,
+    _recentred,
+    _split,
+    _step_sizes,
+    _total,
+    _unpack_duals,
+)
 from symse3.ocp._kernels import kernel
 
 _TAU = 0.995
-#: The packed duals, in their row order in ``Ds``, ``Dt`` (the bounds ``Bs``, ``Bt``: lo, hi,
-#: has lo, has hi).
-_DUALS = ("sl", "su", "zl", "zu")
 #: Regularisations tried in turn when a factorisation fails (its step is not finite).
 _DELTAS = (0.0, *(10.0 ** k for k in range(-8, -1)))
 
@@ -234,56 +246,6 @@ _OUTPUTS = ("residuals", "cost", "cs", "ct", "X_next", "U_next", "lam_next", "nu
             "Ds_next", "Dt_next", "mu", "finite", "point_finite")
 
 
-def _bounds(lo, hi):
-    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
-    ml, mh = np.isfinite(lo), np.isfinite(hi)
-    return np.where(ml, lo, 0.0), np.where(mh, hi, 0.0), ml, mh
-
-
-def _pack_bounds(bounds):
-    """``Bs`` (4 m_s, N) and ``Bt`` (4 m_t,): (lo, hi, has lo, has hi) row groups."""
-    return tuple(np.concatenate([np.asarray(a, dtype=float) for a in bounds[k]], axis=0)
-                 for k in ("s", "t"))
-
-
-def _pack_duals(duals, Bs, Bt, m_s, m_t):
-    """``Ds`` (4 m_s, N), ``Dt`` (4 m_t,) of (s_l, s_u, z_l, z_u); a missing bound gets s = 1,
-    z = 0."""
-    out = []
-    for key, B, m in (("s", Bs, m_s), ("t", Bt, m_t)):
-        mask = {"l": B[2 * m:3 * m] > 0, "u": B[3 * m:] > 0}
-        rows = [np.where(mask[v[1]], duals[f"{v}_{key}"], 1.0 if v[0] == "s" else 0.0)
-                for v in _DUALS]
-        out.append(np.asfortranarray(np.concatenate(rows, axis=0)))
-    return out[0], out[1]
-
-
-def _unpack_duals(lam, nu, Ds, Dt, m_s, m_t) -> dict:
-    out = {"lam": lam, "nu": np.asarray(nu).ravel()}
-    for key, D, m in (("s", Ds, m_s), ("t", np.asarray(Dt).ravel(), m_t)):
-        for i, v in enumerate(_DUALS):
-            out[f"{v}_{key}"] = D[i * m:(i + 1) * m]
-    return out
-
-
-def _recentred(duals, bounds, mu):
-    """Every complementarity product raised to at least mu: an active bound (z >= s) gets
-    the slack mu / z, the others the slack max(s, sqrt(mu)) and the dual mu / s."""
-    out = dict(duals)
-    for key in ("s", "t"):
-        for i, (sv, zv) in enumerate((("sl", "zl"), ("su", "zu"))):
-            m = bounds[key][2 + i]
-            s, z = duals[f"{sv}_{key}"], duals[f"{zv}_{key}"]
-            low = m & (s * z < mu)
-            active = low & (z >= s)
-            rest = low & ~active
-            s_new = np.where(active, mu / np.where(active, z, 1.0),
-                             np.where(rest, np.maximum(s, np.sqrt(mu)), s))
-            out[f"{sv}_{key}"] = s_new
-            out[f"{zv}_{key}"] = np.where(rest, mu / s_new, z)
-    return out
-
-
 # ----------------------------------------------------------------------------- functions
 
 
@@ -292,85 +254,6 @@ def _selection(indices, width: int) -> ca.DM:
     for i, j in enumerate(indices):
         sel[i, int(j)] = 1.0
     return sel
-
-
-def _split(D, m: int):
-    return [D[i * m:(i + 1) * m, :] for i in range(4)]
-
-
-def _total(parts) -> ca.MX:
-    """The sum of all entries of the matrices ``parts`` (zero for none)."""
-    return sum((ca.sum1(ca.sum2(p)) for p in parts if p.numel()), ca.MX(0))
-
-
-def _largest(parts) -> ca.MX:
-    """The largest entry of the matrices ``parts`` (zero for none)."""
-    return ca.mmax(ca.vertcat(*[ca.vec(p) for p in parts if p.numel()], ca.MX(0)))
-
-
-class _Group:
-    """One group of inequality rows (stage or terminal) in the iteration: its rows c, bounds,
-    slacks and duals (module docstring), as MX expressions."""
-
-    def __init__(self, c, D, B, m: int):
-        self.c = c
-        self.sl, self.su, self.zl, self.zu = _split(D, m)
-        self.lo, self.hi, self.ml, self.mh = _split(B, m)
-        self.rl = self.ml * (c - self.sl - self.lo)
-        self.ru = self.mh * (c + self.su - self.hi)
-
-    def complementarity(self):
-        return [self.ml * self.sl * self.zl, self.mh * self.su * self.zu]
-
-    def masks(self):
-        return [self.ml, self.mh]
-
-    def sigma(self):
-        return self.ml * self.zl / self.sl + self.mh * self.zu / self.su
-
-    def gamma(self, mu_l, mu_u):
-        return self.mh * (mu_u / self.su + self.zu / self.su * self.ru) + \
-            self.ml * (-mu_l / self.sl + self.zl / self.sl * self.rl)
-
-    def steps(self, dc, mu_l, mu_u):
-        """(ds_l, ds_u, dz_l, dz_u) from the change of the rows dc."""
-        dsl, dsu = self.ml * (dc + self.rl), self.mh * (-dc - self.ru)
-        return (dsl, dsu, self.ml * (mu_l / self.sl - self.zl - self.zl / self.sl * dsl),
-                self.mh * (mu_u / self.su - self.zu - self.zu / self.su * dsu))
-
-    def values(self):
-        return self.sl, self.su, self.zl, self.zu
-
-
-def _fraction_to_boundary(values, steps, masks, tau):
-    """The largest alpha in (0, 1] with v + alpha dv >= (1 - tau) v for every masked v."""
-    ratios = []
-    for v, dv, m in zip(values, steps, masks, strict=True):
-        if v.numel():
-            shrink = m * (dv < 0)
-            ratios.append(ca.vec(shrink * (-tau * v / (shrink * dv + (1 - shrink))) + (1 - shrink)))
-    return ca.fmin(1, ca.mmin(ca.vertcat(*ratios))) if ratios else ca.MX(1)
-
-
-def _step_sizes(groups, steps, tau):
-    """Fraction-to-boundary step sizes of the slacks and of the bound duals."""
-    out = []
-    for which in ((0, 1), (2, 3)):
-        values = [g.values()[i] for g in groups for i in which]
-        deltas = [s[i] for s in steps for i in which]
-        masks = [g.masks()[i % 2] for g in groups for i in which]
-        out.append(_fraction_to_boundary(values, deltas, masks, tau))
-    return out
-
-
-def _mean(groups, values=None):
-    """The mean complementarity of the bounded pairs (of ``values``: per group (s_l, s_u, z_l,
-    z_u), default the current ones)."""
-    count = _total([m for g in groups for m in g.masks()])
-    total = 0
-    for g, v in zip(groups, values or [g.values() for g in groups], strict=True):
-        total += _total([g.ml * v[0] * v[2], g.mh * v[1] * v[3]])
-    return total / ca.fmax(count, 1)
 
 
 def _stationarity(nx: int, nxu: int, F_sp, J_sp) -> ca.Function:
@@ -478,13 +361,6 @@ def _mehrotra(L, n_eq, groups, base, H, HN, Js, Jt, free, rho, delta, mu_min, mu
     dx, du, lam_n, nu_n = corr[:4]
     finite = 0 * (_total([dx, du, lam_n, nu_n, *aff[:4]]) + ap + ad)
     return (ap, dx, du, lam_n, nu_n, new), target, finite
-
-
-def _moved(groups, steps, ap, ad):
-    """Per group (s_l, s_u, z_l, z_u) after the steps: slacks by ap, duals by ad."""
-    return [[v + (ap if i < 2 else ad) * s for i, (v, s) in
-             enumerate(zip(g.values(), st, strict=True))]
-            for g, st in zip(groups, steps, strict=True)]
 
 
 def _with_selection(ng: int, nxu: int, sb) -> ca.Function:

@@ -14,7 +14,7 @@ against a batch costs nothing: it is passed with stride 0. The whole batch is on
 A batch gives, bit for bit, the results of per-item calls: both run the same code. The
 expression evaluated is the builder's, wrapped so that matrices are read and written in numpy's
 row-major layout (no transposes in Python) and so that one more output, ``status``, flags per
-item what the input checks of ``symse3._dual.check_numeric`` would reject (non-finite numbers,
+item what the input checks of ``symse3._checks.check_numeric`` would reject (non-finite numbers,
 a non-orthonormal rotation, an angle beyond the exponential's range), a non-finite result, or a
 documented singularity of the map. Only flagged items go through the Python checks, which then
 raise the error that names the argument and the reason.
@@ -30,7 +30,7 @@ import warnings
 import casadi as ca
 import numpy as np
 
-from symse3._checks import as_floats
+from symse3._checks import ORTHONORMAL_TOL, as_floats, check_numeric, spec
 from symse3._series import MAX_ANGLE
 
 __all__ = ["FrontDoor", "NumericWarning", "batch_backend"]
@@ -64,7 +64,7 @@ def _is_bad_rotation(R, tol: float):
 
 
 def _is_out_of_domain(kind: str, x, tol: float):
-    """1 where ``symse3._dual.check_numeric`` may reject the (finite) value x of this kind: at
+    """1 where ``symse3._checks.check_numeric`` may reject the (finite) value x of this kind: at
     least where it does (the checks in C are a branch-free superset; flagged items go through
     the Python check)."""
     if kind == "rot":
@@ -81,14 +81,13 @@ def _is_out_of_domain(kind: str, x, tol: float):
 
 
 class FrontDoor:
-    """Numeric calls of ``builder`` (arguments of the given kinds; see ``symse3._dual.spec``).
+    """Numeric calls of ``builder`` (arguments of the given kinds; see ``symse3._checks.spec``).
 
     ``singular``: optional ``(predicate, reason)``; ``predicate(*symbols)`` is 1 where the map is
     singular (documented there), and a numeric call there raises ValueError with ``reason``.
     """
 
     def __init__(self, builder, kinds, names, fname: str, singular=None):
-        from symse3._dual import spec
 
         self.builder, self.kinds, self.names, self.fname = builder, tuple(kinds), names, fname
         self.singular = singular
@@ -108,7 +107,6 @@ class FrontDoor:
     @functools.cached_property
     def function(self) -> ca.Function:
         """``(x_1, ..., x_m) -> (y_1, ..., y_k, status)``: flat row-major inputs and outputs."""
-        from symse3._dual import ORTHONORMAL_TOL
 
         flat = [ca.SX.sym(n, size) for n, size in zip(self.names, self.sizes, strict=True)]
         # the matrix whose row-major entries are x: reshape fills columns, so read transposed
@@ -138,8 +136,8 @@ class FrontDoor:
         return self._backend
 
     def _first_fast(self, *args):
-        """Build the C one-item caller (symse3.cfunction.BatchFunction.caller) and use it; where
-        there is none (no extension, or the virtual machine), the Python path."""
+        """Build the C one-item caller (``symse3.codegen.cfunction.BatchFunction.caller``) and
+        use it; where there is none (no extension, or the virtual machine), the Python path."""
         backend = self.backend()
         make = getattr(backend, "caller", None)
         caller = None
@@ -218,22 +216,19 @@ class FrontDoor:
         tail = (r,) if c == 1 else (r, c)
         if a.ndim > len(tail) and s[-len(tail):] == tail:
             return np.ascontiguousarray(a), s[:-len(tail)]
-        from symse3._dual import spec
 
         what = spec(self.kinds[i])[1]
         raise ValueError(f"{self.names[i]}: expected {what} (or an array (..., "
                          f"{', '.join(map(str, tail))}) of them), got an array of shape {s}")
 
     def _array(self, x, i: int) -> np.ndarray:
-        from symse3._dual import spec
 
         return as_floats(x, self.names[i], spec(self.kinds[i])[1])
 
     def _diagnose(self, items, shape, flagged, status):
         """Raise the error of the first flagged item that the Python checks reject (the checks
-        of ``symse3._dual.check_numeric``, which name the argument and the reason), or of its
+        of ``symse3._checks.check_numeric``, which name the argument and the reason), or of its
         result; items flagged only by a rounding difference at a tolerance pass."""
-        from symse3._dual import check_numeric
 
         for k in flagged:
             index = np.unravel_index(k, shape) if shape else ()
@@ -286,7 +281,7 @@ def _no_fast_path(*args):
 def batch_backend(function: ca.Function):
     """``function`` over batches: its generated-C loop (``symse3.codegen.batch``, cached on disk)
     or, without a C compiler, CasADi's virtual machine; either has ``evaluate(n, inputs,
-    strides)`` and ``call1(inputs)`` (``symse3.cfunction.BatchFunction``). Built once."""
+    strides)`` and ``call1(inputs)`` (``symse3.codegen.cfunction.BatchFunction``). Built once."""
     return _compile(function)
 
 

@@ -17,14 +17,16 @@ from pathlib import Path
 
 import pytest
 
-from symse3 import _cache, codegen, se3
+from symse3 import codegen, se3
+from symse3.codegen import _cache
 
 #: A child process: build se3.log's C in the cache, evaluate it, print the library's path.
 CHILD = textwrap.dedent("""
     import warnings
     warnings.simplefilter("always")
     import numpy as np
-    from symse3 import _cache, codegen, se3
+    from symse3 import codegen, se3
+    from symse3.codegen import _cache
     f = se3.log.function()
     lib = codegen.build([f], "cache_child")
     g = se3.exp([0.3, -0.2, 0.1, 1.0, 2.0, 3.0])
@@ -223,7 +225,7 @@ def test_a_folder_where_a_cache_file_should_be(tmp_path, built, which):
 
 
 def test_a_damaged_fastcall_extension_is_rebuilt_with_a_warning(tmp_path):
-    code = "from symse3 import cfunction; print(cfunction.fastcall_module() is not None)"
+    code = "from symse3.codegen import cfunction; print(cfunction.fastcall_module() is not None)"
     first = _child(tmp_path, code=code)
     assert first.returncode == 0 and first.stdout.strip() == "True", first.stderr
     (library,) = [p for p in tmp_path.glob("fastcall-*/_fastcall*") if p.suffix == ".so"]

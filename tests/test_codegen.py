@@ -148,7 +148,7 @@ def test_compile_error_carries_the_compilers_message(fresh_cache, monkeypatch, t
 
 
 def test_bad_flag_surfaces_the_real_compiler_message(fresh_cache, monkeypatch):
-    monkeypatch.setattr(codegen, "CFLAGS", [*codegen.CFLAGS, "-fno-such-flag-symse3"])
+    monkeypatch.setattr(codegen.compiler, "CFLAGS", [*codegen.CFLAGS, "-fno-such-flag-symse3"])
     with pytest.raises(codegen.CompileError, match="no-such-flag-symse3") as err:
         codegen.build([so3.exp.function()], "badflag")
     assert "unrecognized" in str(err.value) or "unknown" in str(err.value)

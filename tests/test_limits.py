@@ -18,9 +18,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from symse3 import codegen, control, limits, se3, sim, sim_step
+from symse3 import codegen, control, limits, se3, sim
 from symse3.figures._control_cases import singular_reference
 from symse3.robot import mobile_manipulator
+from symse3.sim import step as sim_step
 
 DRIFT = sim.Disturbances(drift_rate=(0.02, 0.02, 0.01), drift_scale=0.03)  # the study's
 IDEAL = control.Limits.off()

@@ -148,7 +148,7 @@ def test_mujoco_limits_reproduce_ours(robot):
 
 
 def test_mujoco_model_of_a_run_has_the_lag_and_the_limits(robot):
-    from symse3 import sim_mujoco
+    from symse3.sim import mujoco_plant as sim_mujoco
 
     m = sim_mujoco.model(robot, sim.PlantLimits(), np.r_[0.2, 0.2, 0.2, np.zeros(6)], 1e-3)
     assert m.na == 3 and m.opt.timestep == 1e-3

@@ -139,9 +139,9 @@ def test_a_urdfs_own_geometry_lands_on_its_links():
         pytest.skip(str(err))
     import pinocchio as pin
 
-    from symse3 import _replay_geometry
+    from symse3 import replay
 
-    shapes = _replay_geometry.shapes(robot)
+    shapes = replay._file_shapes(robot)
     assert sum(s["type"] == "BufferGeometry" for _, s, _ in shapes) >= 9  # links 0-7, hand
     assert {b for b, _, _ in shapes} == set(range(2, robot.nq))  # the base body and the arm's
     q = robot.random_configurations(1, 3)[0]
@@ -161,7 +161,7 @@ def test_meshes_are_read_from_stl_and_obj(tmp_path):
     reads back as the same triangle corners."""
     import struct
 
-    from symse3._replay_geometry import read_mesh
+    from symse3.replay._urdf import read_mesh
 
     v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], dtype=np.float32)
     faces = [(0, 2, 1), (0, 1, 3), (0, 3, 2), (1, 2, 3)]

@@ -272,7 +272,7 @@ def test_a_long_run_is_the_whole_run_in_chunks(robot):
     state across: in CasADi's virtual machine (no compiler rounding) a run over three chunks
     equals ONE mapaccum over all its steps bit for bit, and keeping every 7th state keeps
     exactly those states."""
-    from symse3 import sim_run
+    from symse3.sim import run as sim_run
 
     steps = 2 * sim_run.CHUNK + 37
     kw = dict(controller="workspace-pinv", duration=steps * 1e-3, compiled=False,

@@ -19,7 +19,7 @@ Two MuJoCo rules shape the model:
   inertia, or inertia but no mass, is refused with a ValueError (docs/robot.md, the Puma's link
   inertias).
 
-``simulate(..., plant="mujoco")`` (symse3.sim_mujoco) builds its model here.
+``simulate(..., plant="mujoco")`` (symse3.sim.mujoco_plant) builds its model here.
 """
 
 from __future__ import annotations

@@ -15,7 +15,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from symse3._conditions import RunConditions
+from symse3.report.conditions import RunConditions
 
 __all__ = ["Run", "markdown", "html_page", "value_text", "KINDS", "MAX_ROWS", "CITATION"]
 

@@ -1,6 +1,6 @@
 """Runs of any length in bounded memory: the generated closed loop in chunks of :data:`CHUNK` steps.
 
-One generated run of CHUNK steps (:func:`symse3.sim_step.compiled_run`, a ``mapaccum`` of the
+One generated run of CHUNK steps (:func:`symse3.sim.step.compiled_run`, a ``mapaccum`` of the
 step) serves every duration: a run of K steps calls it ceil(K / CHUNK) times, carrying the
 state from one call to the next. The reference table of each chunk is computed just before it
 (``columns(k0, k1)``), and the last chunk is padded by repeating its last reference column: the
@@ -21,7 +21,7 @@ import time
 import numpy as np
 
 from symse3._checks import all_finite
-from symse3.sim_step import compiled_run, run_function
+from symse3.sim.step import compiled_run, run_function
 
 __all__ = ["CHUNK", "run", "recorded", "check_finite"]
 

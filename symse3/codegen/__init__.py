@@ -9,8 +9,8 @@ Libraries are cached by a hash of the generated source, the compiler command and
 between machines never hands one a library built for another; the compiled file is moved into place
 atomically, which makes concurrent builds of the same source safe (from threads and from processes).
 
-The cache heals itself (``symse3._cache``): each library has a SHA-256 stamp; a library whose
-stamp does not match (truncated, overwritten) or that fails to load (another architecture,
+The cache heals itself (``symse3.codegen._cache``): each library has a SHA-256 stamp; a library
+whose stamp does not match (truncated, overwritten) or that fails to load (another architecture,
 another compiler's runtime) is rebuilt once, with a one-line :class:`CacheWarning`. Each library
 is built under a lock on its cache entry (once, however many threads and processes ask), and
 temporary files of an interrupted build are removed by later builds. Code is loaded only from a
@@ -19,16 +19,15 @@ created, written or trusted falls back to a per-user folder in the system's temp
 else to a private folder, with a warning.
 
 ``build(..., batch=True)`` also compiles a loop over n items per function, which
-:func:`batch` loads as a :class:`~symse3.cfunction.BatchFunction`; :class:`CFunction` calls one
-function with numpy buffers (both in ``symse3.cfunction``).
+:func:`batch` loads as a :class:`~symse3.codegen.cfunction.BatchFunction`; :class:`CFunction`
+calls one function with numpy buffers (both in ``symse3.codegen.cfunction``). The compiler and
+its flags: :mod:`symse3.codegen.compiler`.
 """
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import os
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -39,31 +38,25 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from symse3 import _cache
-from symse3._cache import CacheWarning, cache_dir
-from symse3.cfunction import BatchFunction, CFunction, batch_source
+from symse3.codegen import _cache
+from symse3.codegen._cache import CacheWarning, cache_dir
+from symse3.codegen.cfunction import BatchFunction, CFunction, batch_source
+from symse3.codegen.compiler import (
+    CFLAGS,
+    LARGE_OPT,
+    LARGE_SOURCE,
+    NATIVE,
+    NO_INTERPOSITION,
+    CompilerNotFound,
+    compile_flags,
+    find_compiler,
+    native_target,
+)
 
 __all__ = ["build", "batch", "generate", "CompiledLibrary", "CFunction", "BatchFunction",
            "CompilerNotFound", "CompileError", "LoadError", "CacheWarning", "cache_dir",
-           "find_compiler", "compile_flags", "native_target"]
-
-CFLAGS = ["-O3", "-fPIC", "-shared"]
-NATIVE = "-march=native"
-#: Lets the compiler inline a library's exported functions into its own callers (the batch
-#: loops of symse3.cfunction): without it a shared library must assume they may be replaced at
-#: load time, and the SE(3) exp batch runs 2x slower. Used where the compiler accepts it.
-NO_INTERPOSITION = "-fno-semantic-interposition"
-#: Sources above this many bytes compile with :data:`LARGE_OPT` instead of ``-O3``: gcc's time
-#: on megabytes of straight-line SX code grows much faster at -O3 (the 5.5 MB step of
-#: ``symse3.ocp.Planner``: 112 s at -O3 -march=native, 24 s at -O1) for a little speed (its
-#: re-solve 10 % faster).
-LARGE_SOURCE = 1_000_000
-LARGE_OPT = "-O1"
-
-
-class CompilerNotFound(RuntimeError):
-    """No C compiler on this machine."""
-
+           "find_compiler", "compile_flags", "native_target", "CFLAGS", "NATIVE",
+           "NO_INTERPOSITION", "LARGE_SOURCE", "LARGE_OPT"]
 
 class CompileError(RuntimeError):
     """The C compiler rejected the generated code; the message carries its output."""
@@ -71,55 +64,6 @@ class CompileError(RuntimeError):
 
 class LoadError(RuntimeError):
     """A freshly compiled library could not be loaded (after the one rebuild of a bad cache)."""
-
-
-def find_compiler() -> str:
-    """The C compiler to use: ``$CC`` if set, else the first of cc, gcc, clang on PATH."""
-    candidates = [os.environ["CC"]] if os.environ.get("CC") else ["cc", "gcc", "clang"]
-    for cc in candidates:
-        path = shutil.which(cc)
-        if path:
-            return path
-    raise CompilerNotFound(
-        "no C compiler found (looked for " + ", ".join(candidates) + "). Install one, e.g. "
-        "'apt-get install gcc' on Debian/Ubuntu, 'xcode-select --install' on macOS, or set CC."
-    )
-
-
-@functools.cache
-def native_target(cc: str) -> str:
-    """What ``cc -march=native`` resolves to on this machine (the compiler's own expansion of the
-    flag, e.g. ``-march=rocketlake -mavx2 -mfma ...``), or ``""`` if ``cc`` does not accept it
-    or cannot compile (and assemble) a small function with it."""
-    probe = subprocess.run([cc, NATIVE, "-O2", "-c", "-x", "c", "-", "-o", os.devnull],
-                           input="double f(double x, double y) { return x * y + 1.0; }\n",
-                           capture_output=True, text=True)
-    if probe.returncode != 0:
-        return ""
-    proc = subprocess.run([cc, NATIVE, "-###", "-E", "-x", "c", os.devnull],
-                          capture_output=True, text=True)
-    return proc.stderr if proc.returncode == 0 else ""
-
-
-@functools.cache
-def _accepts(cc: str, flag: str) -> bool:
-    """Whether ``cc`` compiles a small function with ``flag``."""
-    probe = subprocess.run([cc, flag, "-O2", "-c", "-x", "c", "-", "-o", os.devnull],
-                           input="double f(double x) { return 2.0 * x; }\n", capture_output=True,
-                           text=True)
-    return probe.returncode == 0
-
-
-def compile_flags(cc: str, native: bool = True, source_bytes: int = 0) -> list[str]:
-    """The flags :func:`build` compiles with: :data:`CFLAGS` (``-O3`` replaced by
-    :data:`LARGE_OPT` for sources above :data:`LARGE_SOURCE` bytes), :data:`NO_INTERPOSITION`
-    if ``cc`` has it, and ``-march=native`` if asked for and ``cc`` has it."""
-    flags = list(CFLAGS)
-    if source_bytes > LARGE_SOURCE:
-        flags = [LARGE_OPT if f == "-O3" else f for f in flags]
-    if _accepts(cc, NO_INTERPOSITION):
-        flags.append(NO_INTERPOSITION)
-    return [*flags, NATIVE] if native and native_target(cc) else flags
 
 
 @dataclass
@@ -151,7 +95,7 @@ class CompiledLibrary:
 def generate(functions, name: str, directory, batch: bool = False) -> tuple[Path, Path]:
     """Write ``<name>.c`` and ``<name>.h`` for the functions into ``directory`` (no compiler
     needed); returns their paths. :func:`build` compiles what this writes. ``batch``: append
-    the ``<f>_batch`` loop of each function (:class:`~symse3.cfunction.BatchFunction`)."""
+    the ``<f>_batch`` loop of each function (:class:`~symse3.codegen.cfunction.BatchFunction`)."""
     if isinstance(functions, ca.Function):
         functions = [functions]
     directory = Path(directory)
@@ -302,7 +246,7 @@ def _load_healed(functions, cc: str, flags: list[str], c_file: Path, library: Pa
 def batch(function: ca.Function, name: str | None = None, directory=None,
           native: bool = True) -> BatchFunction:
     """``function`` compiled with its batch loop (:func:`build` with ``batch=True``, cached),
-    loaded as a :class:`~symse3.cfunction.BatchFunction`: n evaluations in one C call.
+    loaded as a :class:`~symse3.codegen.cfunction.BatchFunction`: n evaluations in one C call.
 
     >>> import numpy as np
     >>> from symse3 import se3

@@ -1,29 +1,7 @@
-"""Left-invariant metric geometry on SE(3): connection, Euler-Poincare equations, curvature,
-geodesics (paper Section 2, eqs. 4-10, Propositions 1 and 2).
-
-A constant symmetric nondegenerate 6x6 matrix M defines the left-invariant (pseudo-)metric
-``<X, Y> = X^T M Y`` on body twists (eq. 4). Everything is expressed on the Lie algebra, in the
-basis A_1..A_6 of twists ``(omega, v)`` (rotation first, docs/conventions.md):
-
-* Levi-Civita connection (Prop. 1, eq. 10, valid for any constant M, not only M_dg):
-  ``nabla_X Y = 1/2 ([X, Y] - M^-1 (coad(X) M Y + coad(Y) M X))`` with ``coad(X) = ad_X^T``
-  (the matrix printed in eq. 11; its label ``-(ad_X)^T`` is a sign slip, docs/conventions.md);
-* Euler-Poincare equations (Prop. 2): ``M Xdot = coad(X) M X + f``; geodesics have f = 0;
-* curvature ``R(X, Y) Z = nabla_X nabla_Y Z - nabla_Y nabla_X Z - nabla_[X,Y] Z``;
-* geodesics: closed forms for M_dg (eq. 6) and M_Ad (eq. 5), a Lie-group Runge-Kutta
-  (Munthe-Kaas) integrator of order 4 otherwise.
-
-Theory and conventions: docs/metric.md. Every method accepts CasADi SX/MX (returns an
-expression) or numbers (returns float64 numpy) through ``symse3._dual``.
-
-Examples
---------
->>> m = double_geodesic()                       # M_dg = I
->>> X = [0.0, 0.0, 1.0, 1.0, 0.0, 0.0]          # spinning about z while moving along body x
->>> m.euler_poincare(X) + 0.0                   # the body velocity turns: Xdot = coad(X) X
-array([ 0.,  0.,  0.,  0., -1.,  0.])
->>> m.geodesic(np.eye(4), X, 2.0)[:3, 3]        # the spatial path is a straight line
-array([2., 0., 0.])
+"""The :class:`Metric` class: a constant left-invariant metric on SE(3) (eq. 4) and its
+methods, checked on construction; the expressions are in ``symse3.metric._expr``, the
+geodesics in ``symse3.metric._geodesic``, the factories of eqs. 5-6 and of a rigid body in
+:mod:`symse3.metric`.
 """
 
 from __future__ import annotations
@@ -31,102 +9,19 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from symse3 import _geodesic, se3, so3
-from symse3._dual import check_numeric, dual, is_symbolic, spec
+from symse3._dual import check_numeric, is_symbolic, spec
+from symse3.metric import _geodesic
+from symse3.metric._expr import (
+    _DUALS,
+    _KINDS,
+    SYMMETRY_TOL,
+    _euler_poincare,
+    _structure_of,
+    structure_constants,
+)
 
-__all__ = ["Metric", "structure_constants", "double_geodesic", "ad_invariant", "rigid_body"]
-
-#: Relative tolerance for the symmetry of M and for recognising the two structures (eqs. 5, 6).
-SYMMETRY_TOL = 1e-12
 #: Smallest admissible ratio of the smallest to the largest singular value of M.
 DEGENERACY_TOL = 1e-12
-
-
-def structure_constants() -> np.ndarray:
-    """The structure constants ``c[i, j, k] = c_ij^k`` of se(3): ``[A_i, A_j] = c_ij^k A_k``.
-
-    Computed from the matrix commutator ``hat(A_i) hat(A_j) - hat(A_j) hat(A_i)`` of the basis
-    twists (unit vectors in (omega, v) order), independently of ``se3.ad`` (Section 2.2).
-
-    Returns
-    -------
-    (6, 6, 6) ndarray
-        ``c[i, j, k]``, indices in (omega, v) order.
-
-    Examples
-    --------
-    >>> c = structure_constants()
-    >>> float(c[0, 1, 2]), float(c[0, 4, 5]), bool(c[3, 4].any())  # [w1,w2]=w3, [w1,v2]=v3
-    (1.0, 1.0, False)
-    """
-    basis = [se3.hat(e) for e in np.eye(6)]
-    c = np.zeros((6, 6, 6))
-    for i in range(6):
-        for j in range(6):
-            c[i, j] = se3.vee(basis[i] @ basis[j] - basis[j] @ basis[i])
-    return c
-
-
-def _structure_of(M: np.ndarray) -> str | None:
-    """'double_geodesic' if M = diag(a I, b I) (eq. 6), 'ad_invariant' if M = [[a I, b I],
-    [b I, 0]] (eq. 5), else None. Recognised within SYMMETRY_TOL relative to max |M|."""
-    tol = SYMMETRY_TOL * np.max(np.abs(M))
-    a, b, c = M[0, 0], M[0, 3], M[3, 3]
-    I3, Z3 = np.eye(3), np.zeros((3, 3))
-    if np.max(np.abs(M - np.block([[a * I3, Z3], [Z3, c * I3]]))) <= tol:
-        return "double_geodesic"
-    if np.max(np.abs(M - np.block([[a * I3, b * I3], [b * I3, Z3]]))) <= tol:
-        return "ad_invariant"
-    return None
-
-
-# -- expression builders: M and its inverse are arguments, so that the numeric front door of
-# every metric is one compiled function (symbolic calls fold the numbers in as constants)
-
-def _inner(M, Minv, X, Y):
-    return ca.dot(X, M @ Y)
-
-
-def _energy(M, Minv, X):
-    return 0.5 * ca.dot(X, M @ X)
-
-
-def _connection(M, Minv, X, Y):
-    return 0.5 * (se3.ad(X) @ Y - Minv @ (se3.coad(X) @ (M @ Y) + se3.coad(Y) @ (M @ X)))
-
-
-def _euler_poincare(M, Minv, X, f):
-    return Minv @ (se3.coad(X) @ (M @ X) + f)
-
-
-def _covariant_acceleration(M, Minv, X, Xdot):
-    return Xdot + _connection(M, Minv, X, X)
-
-
-def _covariant_derivative(M, Minv, X, Y, Ydot):
-    return Ydot + _connection(M, Minv, X, Y)
-
-
-def _curvature(M, Minv, X, Y, Z):
-    def nabla(A, B):
-        return _connection(M, Minv, A, B)
-
-    return nabla(X, nabla(Y, Z)) - nabla(Y, nabla(X, Z)) - nabla(se3.ad(X) @ Y, Z)
-
-
-def _momentum(M, Minv, g, X):
-    # Ad_g^-T M X = Ad*_{g^-1} M X (eq. 11): the spatial momentum (Noether).
-    return se3.Ad(se3.inv(g)).T @ (M @ X)
-
-
-_MM = ("mat6", "mat6")
-_KINDS = {"inner": (*_MM, "vec6", "vec6"), "energy": (*_MM, "vec6"),
-          "connection": (*_MM, "vec6", "vec6"), "euler_poincare": (*_MM, "vec6", "vec6"),
-          "covariant_acceleration": (*_MM, "vec6", "vec6"),
-          "covariant_derivative": (*_MM, "vec6", "vec6", "vec6"),
-          "curvature": (*_MM, "vec6", "vec6", "vec6"), "momentum": (*_MM, "pose", "vec6")}
-_DUALS = {name: dual(*kinds, name=f"metric_{name}")(globals()[f"_{name}"])
-          for name, kinds in _KINDS.items()}
 
 
 class Metric:
@@ -149,6 +44,7 @@ class Metric:
 
     Examples
     --------
+    >>> from symse3.metric import double_geodesic
     >>> g = double_geodesic(2.0, 1.0)
     >>> g.inner([1, 0, 0, 0, 0, 0], [1, 0, 0, 1, 0, 0]), g.structure
     (2.0, 'double_geodesic')
@@ -204,6 +100,7 @@ class Metric:
 
         Examples
         --------
+        >>> from symse3.metric import double_geodesic
         >>> f = double_geodesic().function("connection")
         >>> f.size_in(0), f.size_out(0)
         ((6, 1), (6, 1))
@@ -243,6 +140,7 @@ class Metric:
 
         Examples
         --------
+        >>> from symse3.metric import double_geodesic
         >>> double_geodesic(2.0, 1.0).inner([1, 0, 0, 0, 0, 0], [1, 0, 0, 1, 0, 0])
         2.0
         """
@@ -268,6 +166,7 @@ class Metric:
 
         Examples
         --------
+        >>> from symse3.metric import double_geodesic
         >>> double_geodesic(2.0, 1.0).energy([1, 0, 0, 0, 0, 3])
         5.5
         """
@@ -294,6 +193,7 @@ class Metric:
 
         Examples
         --------
+        >>> from symse3.metric import double_geodesic
         >>> double_geodesic().connection([0, 0, 1, 0, 0, 0], [0, 0, 0, 1, 0, 0])
         array([0., 0., 0., 0., 1., 0.])
         """
@@ -311,6 +211,7 @@ class Metric:
 
         Examples
         --------
+        >>> from symse3.metric import double_geodesic
         >>> G, m = double_geodesic().christoffel(), double_geodesic()
         >>> e = np.eye(6)
         >>> bool(np.allclose(G[2, 3], m.connection(e[2], e[3])))
@@ -344,6 +245,7 @@ class Metric:
 
         Examples
         --------
+        >>> from symse3.metric import ad_invariant
         >>> ad_invariant().euler_poincare([1, 2, 3, 4, 5, 6])   # screw motions: Xdot = 0
         array([0., 0., 0., 0., 0., 0.])
         """
@@ -371,6 +273,7 @@ class Metric:
 
         Examples
         --------
+        >>> from symse3.metric import double_geodesic
         >>> m = double_geodesic()
         >>> X = np.array([0.1, 0.2, 0.3, 1.0, 0.0, 0.0])
         >>> bool(np.allclose(m.covariant_acceleration(X, m.euler_poincare(X)), 0.0))
@@ -400,6 +303,7 @@ class Metric:
 
         Examples
         --------
+        >>> from symse3.metric import double_geodesic
         >>> m, X = double_geodesic(), np.array([0.1, 0.2, 0.3, 1.0, 0.0, 0.0])
         >>> bool(np.allclose(m.covariant_derivative(X, X, np.zeros(6)), m.connection(X, X)))
         True
@@ -427,6 +331,7 @@ class Metric:
 
         Examples
         --------
+        >>> from symse3.metric import double_geodesic
         >>> e = np.eye(6)
         >>> double_geodesic().curvature(e[3], e[4], e[4])    # translations are flat
         array([0., 0., 0., 0., 0., 0.])
@@ -452,6 +357,7 @@ class Metric:
 
         Examples
         --------
+        >>> from symse3.metric import double_geodesic
         >>> e = np.eye(6)
         >>> round(double_geodesic().sectional_curvature(e[0], e[1]), 12)   # SO(3): K = 1/4
         0.25
@@ -485,6 +391,7 @@ class Metric:
 
         Examples
         --------
+        >>> from symse3.metric import rigid_body
         >>> m = rigid_body(2.0, [0.1, 0.2, 0.3], [0.0, 0.0, 0.1])
         >>> X0 = np.array([1.0, 0.5, 0.0, 0.0, 0.0, 1.0])
         >>> a = m.momentum(m.geodesic(np.eye(4), X0, 0.0), X0)
@@ -505,7 +412,7 @@ class Metric:
           straight line with constant spatial velocity ``R0 v0`` (whatever alpha, beta).
         * M_Ad (eq. 5): the screw motion ``g0 exp(t X0)``.
         * any other M, or ``method="rkmk4"``: the order-4 Runge-Kutta-Munthe-Kaas integrator
-          (``symse3._geodesic.rkmk4_step``) with ``g_{k+1} = g_k exp(u_k)``. With
+          (``symse3.metric._geodesic.rkmk4_step``) with ``g_{k+1} = g_k exp(u_k)``. With
           ``steps=None`` the step count is doubled until two solutions differ by less than
           ``15 tol`` (so the estimated error of the returned one is below ``tol``);
           ``steps=N`` uses N steps over ``[0, max |t|]``. For symbolic input ``steps``
@@ -539,6 +446,7 @@ class Metric:
 
         Examples
         --------
+        >>> from symse3.metric import double_geodesic
         >>> m = double_geodesic()
         >>> m.geodesic(np.eye(4), [0, 0, 1.0, 1.0, 0, 0], [0.0, 1.0])[:, :3, 3]   # a straight line
         array([[0., 0., 0.],
@@ -571,122 +479,9 @@ class Metric:
 
         Examples
         --------
+        >>> from symse3.metric import ad_invariant
         >>> ad_invariant().geodesic_twist([0, 0, 1.0, 1.0, 0, 0], 2.0)   # screw motions: constant
         array([0., 0., 1., 1., 0., 0.])
         """
         return self._geodesics.solve(np.eye(4) if not is_symbolic(X0, t) else ca.DM.eye(4), X0,
                                      t, method, steps, tol)[1]
-
-
-def double_geodesic(alpha=1.0, beta=1.0) -> Metric:
-    """The double-geodesic metric ``M_dg = diag(alpha I, beta I)`` (eq. 6), alpha, beta > 0: the
-    product metric of SO(3) (bi-invariant) and R^3 (Euclidean).
-
-    Parameters
-    ----------
-    alpha, beta : float
-        Positive weights of rotation and translation.
-
-    Returns
-    -------
-    Metric
-        With ``structure == "double_geodesic"``.
-
-    Raises
-    ------
-    ValueError
-        alpha or beta not a positive finite number.
-
-    Examples
-    --------
-    >>> double_geodesic(2.0, 1.0).M.diagonal()
-    array([2., 2., 2., 1., 1., 1.])
-    """
-    alpha, beta = _positive(alpha, "alpha"), _positive(beta, "beta")
-    return Metric(np.diag([alpha] * 3 + [beta] * 3))
-
-
-def ad_invariant(alpha=1.0, beta=1.0) -> Metric:
-    """The Ad-invariant pseudo-metric ``M_Ad = [[alpha I, beta I], [beta I, 0]]`` (eq. 5), beta
-    != 0 (Killing + Klein forms). Indefinite; its geodesics are the screw motions g0 exp(t X).
-
-    Parameters
-    ----------
-    alpha, beta : float
-        Weights of the Killing and Klein forms; beta nonzero.
-
-    Returns
-    -------
-    Metric
-        With ``structure == "ad_invariant"``, ``is_positive_definite`` False.
-
-    Raises
-    ------
-    ValueError
-        alpha or beta not finite, or beta = 0.
-
-    Examples
-    --------
-    >>> m = ad_invariant()
-    >>> m.structure, m.is_positive_definite
-    ('ad_invariant', False)
-    """
-    alpha, beta = (float(check_numeric(a, "scalar", n)[0, 0])
-                   for a, n in ((alpha, "alpha"), (beta, "beta")))
-    if beta == 0:
-        raise ValueError("beta: M_Ad is degenerate for beta = 0")
-    I3 = np.eye(3)
-    return Metric(np.block([[alpha * I3, beta * I3], [beta * I3, np.zeros((3, 3))]]))
-
-
-def rigid_body(mass, inertia, com) -> Metric:
-    """The spatial inertia of a rigid body as a metric in (omega, v) order (eq. 4 with M the
-    inertia tensor): body frame at the origin, centre of mass at ``com`` (body coordinates),
-    ``inertia`` the 3x3 rotational inertia about the centre of mass (or its 3 principal moments).
-
-    ``M = [[I_c - m c^ c^, m c^], [-m c^, m I]]``, i.e. ``1/2 X^T M X = 1/2 m |v + omega x c|^2
-    + 1/2 omega^T I_c omega``. Non-diagonal for ``com != 0``; positive definite.
-
-    Parameters
-    ----------
-    mass : float
-        Positive mass (kg).
-    inertia : (3, 3) or (3,) array_like
-        Rotational inertia about the centre of mass (kg m^2), symmetric positive definite, or its
-        principal moments.
-    com : (3,) array_like
-        Centre of mass in body coordinates (m).
-
-    Returns
-    -------
-    Metric
-        The 6x6 spatial inertia in (omega, v) order.
-
-    Raises
-    ------
-    ValueError
-        A non-positive mass, an inertia that is not symmetric positive definite, or com not a
-        finite 3-vector.
-
-    Examples
-    --------
-    >>> rigid_body(2.0, [0.1, 0.2, 0.3], [0.0, 0.0, 0.0]).M.diagonal()
-    array([0.1, 0.2, 0.3, 2. , 2. , 2. ])
-    """
-    m = _positive(mass, "mass")
-    Ic = np.asarray(inertia, dtype=float)
-    if Ic.shape == (3,):
-        Ic = np.diag(Ic)
-    Ic = check_numeric(Ic, "mat3", "inertia")
-    if np.max(np.abs(Ic - Ic.T)) > SYMMETRY_TOL * np.max(np.abs(Ic)) or \
-            np.linalg.eigvalsh(0.5 * (Ic + Ic.T))[0] <= 0:
-        raise ValueError("inertia: expected a symmetric positive definite 3x3 matrix")
-    C = so3.hat(check_numeric(com, "vec3", "com")[:, 0])
-    return Metric(np.block([[Ic - m * C @ C, m * C], [-m * C, m * np.eye(3)]]))
-
-
-def _positive(x, name) -> float:
-    x = float(check_numeric(x, "scalar", name)[0, 0])
-    if x <= 0:
-        raise ValueError(f"{name}: expected a positive number, got {x}")
-    return x

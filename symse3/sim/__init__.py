@@ -1,35 +1,47 @@
 """The closed-loop simulator of the paper's controllers on a robot (Sections 4-6.3):
 :func:`simulate`.
 
-Each step of the loop is one ``casadi.Function`` of :mod:`symse3.sim_step` (the controller at
+Each step of the loop is one ``casadi.Function`` of :mod:`symse3.sim.step` (the controller at
 the start of the step, the robot's forward dynamics integrated over it by RK4, the paper's
 disturbances and the plant's limits), and a whole run one ``mapaccum`` of it generated to C
-and called once from Python. This module gives the front door: the paper's setting
-(:func:`paper_reference`, :data:`PAPER_Q0`), the reference tables the run reads
-(:func:`reference_table`), the simulation itself and its :class:`SimResult`. The names of
-:mod:`symse3.sim_step` (``Gains``, ``Disturbances``, ``step_function``, ``compiled_run``...) are
-importable from here too.
+and called once from Python. This package gives the front door, :func:`simulate`; the names of
+its modules are importable from here too:
+
+* :mod:`symse3.sim.step`: the step and run Functions, their layouts, ``Gains`` and
+  ``Disturbances``;
+* :mod:`symse3.sim.run`: a run on our plant, in chunks of generated C;
+* :mod:`symse3.sim.mujoco_plant`: the same controller closing the loop around MuJoCo;
+* :mod:`symse3.sim.reference`: the paper's setting (:func:`paper_reference`, :data:`PAPER_Q0`)
+  and the reference tables a run reads (:func:`reference_table`);
+* :mod:`symse3.sim.result`: :class:`SimResult`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from symse3 import casteljau, control, ik, limits, se3, sim_run, so3
+from symse3 import control, ik, limits
 from symse3._dual import check_real
 from symse3.casteljau import Curve, SampledCurve
 from symse3.codegen import CFunction
 from symse3.limits import NO_PLANT_LIMITS, PlantLimits
-from symse3.sim_step import (
+from symse3.sim import mujoco_plant
+from symse3.sim import run as sim_run
+from symse3.sim.reference import (
+    PAPER_INITIAL_ERROR,
+    PAPER_Q0,
+    REFERENCE_MODES,
+    paper_reference,
+    reference_table,
+)
+from symse3.sim.result import SimResult
+from symse3.sim.step import (
     CONTROLLERS,
     HOLDS,
     POSTURES,
     Disturbances,
     Gains,
     _check_structure,
-    _size,
     compiled_run,
     controller_function,
     observation_function,
@@ -51,220 +63,6 @@ __all__ = ["CONTROLLERS", "POSTURES", "PLANTS", "PlantLimits", "NO_PLANT_LIMITS"
 
 #: The plants :func:`simulate` can close the loop around.
 PLANTS = ("symse3", "mujoco")
-#: "exact": g_r, X_r, dX_r of the curve at the step times (exact AD); "sampled": the paper's
-#: sample and hold (eqs. 24-25): g_r(t_k), the held twist V_k and dX_r = (V_k - V_{k-1}) / dt.
-REFERENCE_MODES = ("exact", "sampled")
-
-#: The initial configuration of Figure 6 (symse3 figures): base at the origin, arm bent, clear of
-#: singularities and joint limits.
-PAPER_Q0 = np.array([0.0, 0.0, 0.0, 0.0, 0.6, -3.0, 0.3, 1.0, 0.2])
-#: The default initial error of the paper setting, on the arm joints (rad): the end effector
-#: starts 17.2 deg and 5.7 cm away from the reference.
-PAPER_INITIAL_ERROR = np.array([0.0, 0.0, 0.0, 0.05, -0.1, 0.1, 0.15, -0.15, 0.15])
-# Boundary data of the paper setting (as Figures 7-8, "a similar example to Figure 2"): 1.2 m
-# along world x with both translational boundary velocities along x, 150 deg about
-# (1, -1, 1)/sqrt 3, T = 6 s, double-geodesic structure (the spline of Figures 7 and 10).
-_PAPER_TRANSLATION = np.array([1.2, 0.0, 0.0])
-_PAPER_ROTATION = np.radians(150.0) * np.array([1.0, -1.0, 1.0]) / np.sqrt(3.0)
-_PAPER_PDOT = (np.array([0.25, 0.0, 0.0]), np.array([0.2, 0.0, 0.0]))
-_PAPER_OMEGA = (np.array([0.0, 0.0, 0.15]), np.array([0.15, 0.0, 0.0]))
-_PAPER_T = 6.0
-
-
-def paper_reference(robot, structure: str = "double_geodesic", q0=PAPER_Q0) -> Curve:
-    """The reference of the paper setting: a De Casteljau cubic "like that of Figure 2" from
-    fk(q0) (1.2 m along x, 150 deg rotation, T = 6 s; the boundary data of Figures 7-8)."""
-    g0 = robot.fk(q0)
-    Rf = so3.exp(_PAPER_ROTATION) @ g0[:3, :3]
-    gf = se3.pose(Rf, g0[:3, 3] + _PAPER_TRANSLATION)
-    X0 = np.concatenate([_PAPER_OMEGA[0], g0[:3, :3].T @ _PAPER_PDOT[0]])
-    Xf = np.concatenate([_PAPER_OMEGA[1], Rf.T @ _PAPER_PDOT[1]])
-    return casteljau.cubic(g0, X0, gf, Xf, structure, _PAPER_T)
-
-
-# ---------------------------------------------------------------------------------------------
-# reference tables
-# ---------------------------------------------------------------------------------------------
-
-def _curve_values(curve: Curve, times: np.ndarray):
-    """(poses, twists, accelerations) at times; beyond the curve's end the final pose is held
-    (allowed only when the curve ends at rest)."""
-    end = curve.t0 + curve.T
-    inside = np.minimum(times, end)
-    poses, twists, accs = curve.evaluate(inside)  # one evaluation gives all three
-    beyond = times > end + 1e-12
-    if np.any(beyond):
-        if np.abs(curve.twist(end)).max() > 1e-9:
-            raise ValueError(f"duration: the reference ends at t = {end} with a nonzero twist; "
-                             "it can only be extended (held) if it ends at rest")
-        twists[beyond], accs[beyond] = 0.0, 0.0
-    return poses, twists, accs
-
-
-def reference_table(robot, curve, times, mode: str = "exact", joint=None) -> np.ndarray:
-    """The reference columns (:func:`reference_layout`) at ``times`` (1-D, uniform for
-    "sampled").
-
-    ``mode="exact"``: g_r, X_r, dX_r of the curve (exact, CasADi AD). ``"sampled"``: the
-    paper's discretisation (Sections 6.2.2, 6.3): g_r(t_k), the held twist
-    ``V_k = log(g_k^-1 g_{k+1}) / dt`` of eq. (24), and the "naive discretisation"
-    ``dX_r = (V_k - V_{k-1}) / dt`` (a central difference at t_k, as V_k is the mean twist over
-    [t_k, t_k+1]; forward at k = 0; the last column repeats V_{K-1}). ``joint``: optional
-    (q_r, dq_r, ddq_r) arrays (len(times), n) for the joint controller.
-
-    Parameters
-    ----------
-    robot : symse3.robot.Robot
-    curve
-        The reference curve (a casteljau Curve, or a SampledCurve for "sampled").
-    times : (K,) array
-        The sample times (uniform for "sampled").
-    mode : {"exact", "sampled"}
-    joint : tuple of three (K, n) arrays, optional
-        The joint reference (q_r, dq_r, ddq_r).
-
-    Returns
-    -------
-    (16 + 12 + 3 n, K) array
-        One column per time: g_r (column-major), X_r, dX_r, then q_r, dq_r, ddq_r (zeros
-        without ``joint``).
-
-    Raises
-    ------
-    ValueError
-        An unknown mode, or times that are not uniform for "sampled".
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from symse3.robot import mobile_manipulator
-    >>> robot = mobile_manipulator()
-    >>> ref = paper_reference(robot)
-    >>> table = reference_table(robot, ref, np.linspace(0.0, ref.T, 7))
-    >>> table.shape, bool(np.allclose(table[:16, 0].reshape(4, 4, order="F"), ref.pose(0.0)))
-    ((55, 7), True)
-    """
-    if mode not in REFERENCE_MODES:
-        raise ValueError(f"reference_mode: expected one of {REFERENCE_MODES}, got {mode!r}")
-    times = np.asarray(times, dtype=float)
-    n = robot.nq
-    if isinstance(curve, SampledCurve):
-        if mode != "sampled":
-            raise ValueError("reference: a SampledCurve has no exact derivatives; use "
-                             "reference_mode='sampled' (or pass the Curve)")
-        m = len(times)
-        i0 = int(np.searchsorted(curve.times, times[0] - 1e-9))  # a window of a long run
-        if len(curve.times) < i0 + m or not np.allclose(curve.times[i0:i0 + m], times):
-            raise ValueError("reference: the SampledCurve's times must start with the "
-                             "simulation's step times (same dt, long enough)")
-        poses = curve.poses[i0:i0 + m]
-        V = np.vstack([curve.twists, curve.twists[-1:]])[i0:i0 + m]
-    elif mode == "exact":
-        poses, V, A = _curve_values(curve, times)
-    else:
-        poses, _, _ = _curve_values(curve, times)
-        # V_k = log(g_k^-1 g_(k+1)) / dt (eq. 24), one batch for all steps
-        V = se3.log(se3.compose(se3.inv(poses[:-1]), poses[1:])) / np.diff(times)[:, None]
-        V = np.vstack([V, V[-1:]])
-    if isinstance(curve, SampledCurve) or mode == "sampled":
-        A = np.zeros_like(V)
-        if len(V) > 2:
-            A[1:-1] = (V[1:-1] - V[:-2]) / np.diff(times)[:-1, None]
-            A[0], A[-1] = A[1], A[-2]
-    table = np.zeros((_size(reference_layout(n)), len(times)))
-    lay = reference_layout(n)
-    table[lay["g_r"][0]] = poses.transpose(0, 2, 1).reshape(len(times), 16).T
-    table[lay["X_r"][0]], table[lay["dX_r"][0]] = V.T, A.T
-    if joint is not None:
-        for key, arr in zip(("q_r", "dq_r", "ddq_r"), joint, strict=True):
-            table[lay[key][0]] = np.asarray(arr).T
-    return table
-
-
-# ---------------------------------------------------------------------------------------------
-# simulate
-# ---------------------------------------------------------------------------------------------
-
-@dataclass
-class SimResult:
-    """The result of :func:`simulate` on ``times`` (K+1,) = k dt.
-
-    ``q, dq`` (K+1, n): the true joints and rates; ``q_measured`` (K+1, n) what the robot's
-    sensors report (drift included); ``tau`` (K, n): the commanded torque, held on
-    [t_k, t_k+1) (clipped by the controller's saturation); ``tau_unclipped`` (K, n) the
-    controller's torque before clipping; ``tau_applied`` (K, n) the actuators' torque at t_k
-    (lag, and saturation when the plant has limits); ``limit_time`` (n): seconds each joint
-    spent beyond one of its limits, ``limit_excursion`` (n) its largest excursion beyond it
-    (rad or m, 0 if none);
-    ``f_ff, f_pd`` (K, 6): the workspace wrenches of eqs. (18), (19) (zero for the joint
-    controller); ``pose_error_angle`` (rad), ``pose_error_translation`` (m) and ``phi``
-    (K+1,): of gamma_r^-1 gamma (eq. 15) and eq. (17); ``ee``, ``reference`` (K+1, 4, 4): true
-    end-effector and reference poses; ``drift`` (K+1, n); with ``record_every`` = k these hold
-    every k-th state (and the last) and the steps that start there; ``wall_time``: seconds of
-    the calls of the generated run (without building/compiling; with MuJoCo: of the whole loop);
-    ``plant`` "symse3" or "mujoco", ``limits`` the plant's :class:`PlantLimits` (or None);
-    ``ik``: the IKResult of the joint controller's reference (or None).
-    """
-
-    times: np.ndarray
-    q: np.ndarray
-    dq: np.ndarray
-    q_measured: np.ndarray
-    tau: np.ndarray
-    tau_applied: np.ndarray
-    f_ff: np.ndarray
-    f_pd: np.ndarray
-    pose_error_angle: np.ndarray
-    pose_error_translation: np.ndarray
-    phi: np.ndarray
-    ee: np.ndarray
-    reference: np.ndarray
-    drift: np.ndarray
-    wall_time: float
-    controller: str
-    dt: float
-    params: np.ndarray
-    tau_unclipped: np.ndarray = None
-    limit_time: np.ndarray = None
-    limit_excursion: np.ndarray = None
-    plant: str = "symse3"
-    limits: object = None
-    ik: object = None
-
-    def replay(self, path, robot=None, **options):
-        """This run as an offline interactive 3D replay (:func:`symse3.replay.replay`): the
-        robot (by default the one simulated), the reference and executed end-effector paths,
-        the reference's end as the goal. ``options``: those of :func:`symse3.replay.replay`.
-        Returns the path."""
-        from symse3.replay import replay
-
-        robot = getattr(self, "_robot", None) if robot is None else robot
-        if robot is None:
-            raise ValueError("robot: this result does not know its robot; pass robot=")
-        options = {"reference": self.reference, "executed": self.ee, "goal": self.reference[-1],
-                   "title": f"{robot.name}: {self.controller} controller, {self.plant} plant",
-                   **options}
-        return replay(robot, self.times, self.q, path, **options)
-
-    @property
-    def real_time_factor(self) -> float:
-        """Simulated seconds per wall-clock second."""
-        return (self.times[-1] - self.times[0]) / self.wall_time
-
-    def summary(self) -> dict[str, float]:
-        """Key numbers of the run: final, RMS and max pose error (rad, m; RMS over the sample
-        times), peak |tau| over all joints and steps (commanded and before clipping), the largest
-        joint-limit excursion (rad or m) and the longest time beyond a limit (s), and the wall
-        time (s)."""
-        a, t = self.pose_error_angle, self.pose_error_translation
-        return {"final_angle": float(a[-1]), "final_translation": float(t[-1]),
-                "rms_angle": float(np.sqrt(np.mean(a ** 2))),
-                "rms_translation": float(np.sqrt(np.mean(t ** 2))),
-                "max_angle": float(a.max()), "max_translation": float(t.max()),
-                "peak_torque": float(np.abs(self.tau).max()),
-                "peak_unclipped_torque": float(np.abs(self.tau_unclipped).max()),
-                "max_limit_excursion": float(self.limit_excursion.max()),
-                "max_limit_time": float(self.limit_time.max()), "wall_time": self.wall_time}
 
 
 def _is_curve(reference) -> bool:
@@ -368,10 +166,10 @@ def simulate(robot=None, reference=None, controller: str = "workspace-dynamic", 
         "symse3" (the generated RK4 plant) or "mujoco" (the same generated controller at
         the same rate driving MuJoCo's RK4 on :func:`symse3.robot.to_mjcf`'s model, with
         MuJoCo's own joint limits and actuator ranges when ``limits`` is on;
-        symse3.sim_mujoco).
+        symse3.sim.mujoco_plant).
     record_every
         Keep every k-th state (and the last) in the result, default 1 (all). The
-        generated plant runs in chunks (symse3.sim_run): its memory is that of the kept result
+        generated plant runs in chunks (symse3.sim.run): its memory is that of the kept result
         plus a constant, so an hour at 1 kHz with ``record_every=10`` needs a few hundred MB
         (the peaks and statistics of the result are then those of the kept steps; the joint
         controller's IK reference, and MuJoCo's whole reference table, are held for all steps).
@@ -492,10 +290,8 @@ def simulate(robot=None, reference=None, controller: str = "workspace-dynamic", 
     x0[2 * n:3 * n] = y0[:n]
 
     if plant == "mujoco":
-        from symse3 import sim_mujoco
-
         refs = columns(0, steps)
-        X, Y, E, wall = sim_mujoco.run(robot, controller, weighting, x0, refs, p, steps,
+        X, Y, E, wall = mujoco_plant.run(robot, controller, weighting, x0, refs, p, steps,
                                        plant_limits, compiled, posture)
         sim_run.check_finite(X, Y, E)
         kept = sim_run.recorded(steps, record_every)

@@ -12,6 +12,9 @@ returns float64 numpy arrays; a vector as (6,) or (6, 1), while (1, 6) is a batc
 complex numbers, text or a rotation block that is not a rotation raises ValueError.
 :func:`project` and the Pinocchio conversions are numeric (or symbolic) helpers.
 
+The right Jacobians (:mod:`symse3.se3._jacobians`) and the Pinocchio conversions
+(:mod:`symse3.se3._pin`) are defined in modules of their own and re-exported here.
+
 Examples
 --------
 >>> xi = np.array([0.0, 0.0, np.pi / 2, 1.0, 0.0, 0.0])  # (omega, v): a quarter turn
@@ -30,13 +33,12 @@ import numpy as np
 from symse3 import so3
 from symse3._dual import check_numeric, dual
 from symse3._series import SERIES, blend, coefficients, horner
+from symse3.se3._jacobians import right_jacobian, right_jacobian_inv
+from symse3.se3._pin import from_pin, operator_from_pin, operator_to_pin, to_pin
 
 __all__ = ["hat", "vee", "exp", "log", "inv", "Ad", "ad", "coad", "right_jacobian",
            "right_jacobian_inv", "compose", "pose", "rotation", "translation", "to_pin",
            "from_pin", "operator_to_pin", "operator_from_pin", "project"]
-
-# (v, omega) <-> (omega, v): the permutation is its own inverse.
-_SWAP = np.block([[np.zeros((3, 3)), np.eye(3)], [np.eye(3), np.zeros((3, 3))]])
 
 
 def _skew(w):
@@ -405,207 +407,6 @@ def coad(xi):
     True
     """
     return ad(xi).T
-
-
-def _q_matrix(omega, v):
-    """The block Q of the SE(3) left Jacobian ``[[J_l, 0], [Q, J_l]]`` (Barfoot's Q(v, omega))."""
-    W, V = _skew(omega), _skew(v)
-    t = ca.dot(omega, omega)
-    WV, VW, WVW = W @ V, V @ W, W @ V @ W
-    C, E, F = coefficients(t, "CEF")
-    return 0.5 * V + C * (WV + VW + WVW) + E * (W @ WV + VW @ W - 3 * WVW) + F * (WVW @ W + W @ WVW)
-
-
-@dual("twist")
-def right_jacobian(xi):
-    """The right Jacobian: ``exp(xi + d) = exp(xi) exp(J_r(xi) d) + O(|d|^2)``.
-
-    Used to differentiate the exponentials of the De Casteljau construction (Section 3.2) and
-    the Lie-group integrators of the Euler-Poincare equations (Prop. 2).
-
-    ``J_r(xi) = J_l(-xi) = [[J_r(omega), 0], [Q(-omega, -v), J_r(omega)]]``; it equals the series
-    ``sum_k (-ad_xi)^k / (k+1)!`` and is finite and smooth at omega = 0 for any v.
-
-    Parameters
-    ----------
-    xi : (6,) array_like or casadi.SX/MX
-        Twist ``(omega, v)``: angular part first (rad/s), then linear (m/s).
-
-    Returns
-    -------
-    (6, 6) ndarray or casadi expression
-
-    Raises
-    ------
-    ValueError
-        Numeric input that is not a finite 6-vector (or whose angle is beyond 5.3e7 rad).
-
-    Examples
-    --------
-    >>> float(right_jacobian(np.zeros(6)).trace())
-    6.0
-    """
-    omega, v = xi[:3], xi[3:]
-    Jr = so3.right_jacobian(omega)
-    return ca.vertcat(ca.horzcat(Jr, ca.DM.zeros(3, 3)), ca.horzcat(_q_matrix(-omega, -v), Jr))
-
-
-@dual("twist", singular=so3.SINGULAR_INVERSE)
-def right_jacobian_inv(xi):
-    """``J_r(xi)^-1 = [[Ji, 0], [-Ji Q Ji, Ji]]`` with ``Ji = so3.right_jacobian_inv(omega)``
-    (singular at |omega| = 2 pi k, k >= 1: ValueError within ``so3.SINGULAR_BAND`` of it).
-
-    The derivative of the logarithm of eq. (24) and of the De Casteljau legs (Section 3.2).
-
-    It is the derivative of the logarithm: ``log(g exp(d)) = log(g) + J_r(log g)^-1 d + O(|d|^2)``.
-
-    Parameters
-    ----------
-    xi : (6,) array_like or casadi.SX/MX
-        Twist ``(omega, v)``: angular part first (rad/s), then linear (m/s).
-
-    Returns
-    -------
-    (6, 6) ndarray or casadi expression
-
-    Raises
-    ------
-    ValueError
-        Numeric input that is not a finite 6-vector (or whose angle is beyond 5.3e7 rad).
-
-    Examples
-    --------
-    >>> xi = np.array([0.3, -0.2, 0.5, 1.0, 0.5, -1.0])
-    >>> bool(np.allclose(right_jacobian_inv(xi) @ right_jacobian(xi), np.eye(6)))
-    True
-    """
-    omega, v = xi[:3], xi[3:]
-    Ji = so3.right_jacobian_inv(omega)
-    Q = _q_matrix(-omega, -v)
-    return ca.vertcat(ca.horzcat(Ji, ca.DM.zeros(3, 3)), ca.horzcat(-Ji @ Q @ Ji, Ji))
-
-
-def _permute_rows(x, what):
-    if isinstance(x, (ca.SX, ca.MX)):
-        if x.shape[0] != 6:
-            raise ValueError(f"{what}: expected 6 rows, got shape {x.shape}")
-        return ca.vertcat(x[3:6, :], x[0:3, :])
-    a = np.asarray(x, dtype=float)
-    if a.shape[0] != 6 or not np.all(np.isfinite(a)):
-        raise ValueError(f"{what}: expected a finite array with 6 rows, got shape {a.shape}")
-    return np.concatenate([a[3:6], a[0:3]])
-
-
-def to_pin(xi):
-    """A twist or wrench (6,), or a Jacobian (6, n), from our (omega, v) order (the paper's,
-    Section 2) to Pinocchio's (v, omega) order (rows permuted).
-
-    Parameters
-    ----------
-    xi : (6,) or (6, n) array_like, or casadi.SX/MX with 6 rows
-        In (omega, v) order.
-
-    Returns
-    -------
-    ndarray or casadi expression, the shape of ``xi``
-        In (v, omega) order.
-
-    Raises
-    ------
-    ValueError
-        Input without 6 rows, or with a non-finite entry.
-
-    Examples
-    --------
-    >>> to_pin([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
-    array([4., 5., 6., 1., 2., 3.])
-    """
-    return _permute_rows(xi, "to_pin")
-
-
-def from_pin(nu):
-    """A twist or wrench (6,), or a Jacobian (6, n), from Pinocchio's (v, omega) order to ours
-    (the paper's, Section 2).
-
-    Parameters
-    ----------
-    nu : (6,) or (6, n) array_like, or casadi.SX/MX with 6 rows
-        In (v, omega) order (``pin.Motion.vector``, rows of ``pin.computeFrameJacobian``).
-
-    Returns
-    -------
-    ndarray or casadi expression, the shape of ``nu``
-        In (omega, v) order.
-
-    Raises
-    ------
-    ValueError
-        Input without 6 rows, or with a non-finite entry.
-
-    Examples
-    --------
-    >>> from_pin(to_pin([1.0, 2.0, 3.0, 4.0, 5.0, 6.0]))
-    array([1., 2., 3., 4., 5., 6.])
-    """
-    return _permute_rows(nu, "from_pin")
-
-
-def operator_to_pin(A):
-    """A 6x6 operator on twists (Ad, ad, a Jacobian of exp/log) from our order to Pinocchio's:
-    ``P A P`` with P the (omega, v) <-> (v, omega) permutation.
-
-    Parameters
-    ----------
-    A : (6, 6) array_like or casadi.SX/MX
-        An operator on twists in (omega, v) order.
-
-    Returns
-    -------
-    (6, 6) ndarray or casadi expression
-        The same operator on (v, omega) twists.
-
-    Raises
-    ------
-    ValueError
-        Numeric input that is not a finite 6x6 matrix.
-
-    Examples
-    --------
-    >>> import pinocchio as pin
-    >>> g = exp([0.1, 0.2, 0.3, 1.0, 2.0, 3.0])
-    >>> bool(np.allclose(operator_to_pin(Ad(g)), pin.SE3(g).action))
-    True
-    """
-    if isinstance(A, (ca.SX, ca.MX)):
-        return _SWAP @ A @ _SWAP
-    return _SWAP @ check_numeric(A, "mat6", "A") @ _SWAP
-
-
-def operator_from_pin(A):
-    """A 6x6 operator from Pinocchio's (v, omega) order to ours (the paper's eq. 3 layout).
-
-    Parameters
-    ----------
-    A : (6, 6) array_like or casadi.SX/MX
-        An operator on twists in (v, omega) order.
-
-    Returns
-    -------
-    (6, 6) ndarray or casadi expression
-        The same operator on (omega, v) twists (the permutation is its own inverse).
-
-    Raises
-    ------
-    ValueError
-        Numeric input that is not a finite 6x6 matrix.
-
-    Examples
-    --------
-    >>> A = np.arange(36.0).reshape(6, 6)
-    >>> bool(np.array_equal(operator_from_pin(operator_to_pin(A)), A))
-    True
-    """
-    return operator_to_pin(A)
 
 
 def project(g) -> np.ndarray:

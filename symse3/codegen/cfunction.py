@@ -9,7 +9,7 @@ handed to the generated code directly:
   ``symse3.codegen.build(..., batch=True)`` appends to the generated C (any n; an input of
   stride 0 is shared by every item, which is how a single argument broadcasts against a batch);
   its :meth:`BatchFunction.caller` is a one-item call from a small CPython extension
-  (``symse3/_fastcall.c``, compiled once per Python and numpy version): about a microsecond
+  (``symse3/codegen/_fastcall.c``, compiled once per Python and numpy version): about a microsecond
   where going through ctypes and numpy costs several.
 
 Both are safe to call from several threads at once: each thread gets its own work arrays (the
@@ -34,6 +34,7 @@ import casadi as ca
 import numpy as np
 
 from symse3._threads import PerThread
+from symse3.codegen import _cache, compiler
 
 __all__ = ["CFunction", "BatchFunction", "batch_source", "fastcall_module"]
 
@@ -245,7 +246,7 @@ _FASTCALL_LOCK = threading.Lock()
 
 
 def fastcall_module():
-    """The extension ``symse3._fastcall`` (:meth:`BatchFunction.caller`), compiled from
+    """The extension ``symse3.codegen._fastcall`` (:meth:`BatchFunction.caller`), compiled from
     ``_fastcall.c`` into the cache (keyed by the source, Python's and numpy's versions and the
     compiler flags) on first use; None where it cannot be (no compiler or no Python headers):
     the callers then use ctypes."""
@@ -255,14 +256,12 @@ def fastcall_module():
 
 @functools.cache
 def _fastcall_module():
-    from symse3 import _cache, codegen
-
     try:
-        cc = codegen.find_compiler()
-    except codegen.CompilerNotFound:
+        cc = compiler.find_compiler()
+    except compiler.CompilerNotFound:
         return None
     include = [sysconfig.get_paths()["include"], np.get_include()]
-    flags = [f for f in codegen.compile_flags(cc) if f != "-shared"] + ["-shared"]
+    flags = [f for f in compiler.compile_flags(cc) if f != "-shared"] + ["-shared"]
     key = _FASTCALL.read_bytes() + " ".join([sys.version, np.__version__, cc, *flags,
                                              *include]).encode()
     folder = _cache.cache_dir() / f"fastcall-{hashlib.sha256(key).hexdigest()[:16]}"
@@ -283,8 +282,8 @@ def _fastcall_module():
             finally:
                 staged.unlink(missing_ok=True)
     spec = importlib.util.spec_from_file_location(
-        "symse3._fastcall", library, loader=importlib.machinery.ExtensionFileLoader(
-            "symse3._fastcall", str(library)))
+        "symse3.codegen._fastcall", library, loader=importlib.machinery.ExtensionFileLoader(
+            "symse3.codegen._fastcall", str(library)))
     module = importlib.util.module_from_spec(spec)
     try:
         spec.loader.exec_module(module)

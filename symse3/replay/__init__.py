@@ -1,8 +1,9 @@
 """See the robot move: a motion as one self-contained, offline HTML file (MeshCat's viewer).
 
 :func:`replay` writes any joint trajectory of a :class:`~symse3.robot.Robot` as an interactive
-3D scene: the robot drawn from its URDF's geometry (:mod:`symse3._replay_geometry`: its visual
-shapes and meshes, or its collision ones where those are smaller to embed) or, for a robot with
+3D scene: the robot drawn from its model file's geometry (a URDF's links,
+:mod:`symse3.replay._urdf`, or an MJCF's geoms, :mod:`symse3.replay._mjcf`: its visual shapes
+and meshes, or its collision ones where those are smaller to embed) or, for a robot with
 none (the paper's), as simple shapes (a sphere at every joint, a cylinder from each joint to the
 next, a disc for a planar base), the end-effector paths (reference, executed) as lines, a
 goal frame as a triad, and an animation with MeshCat's controls (play, pause, reset, a time
@@ -29,7 +30,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from symse3 import _replay_geometry as geometry
+from symse3.replay import _mjcf, _urdf
+from symse3.replay import _three as geometry
 from symse3.robot import algorithms as alg
 
 __all__ = ["replay", "viewer_script", "FPS"]
@@ -186,6 +188,16 @@ def _check(robot, times, q):
     return times, q
 
 
+def _file_shapes(robot) -> list[tuple[int, dict, np.ndarray]]:
+    """The shapes of the robot's model file (URDF or MJCF), ``(body index, three.js geometry,
+    4x4 pose in the body's frame)``; empty when it has no file or the file no geometry."""
+    source = getattr(robot, "source", None)
+    suffix = "" if source is None else Path(source).suffix.lower()
+    if suffix == ".xml":
+        return _mjcf.shapes(robot, source)
+    return _urdf.shapes(robot, Path(source)) if suffix == ".urdf" else []
+
+
 def replay(robot, times, q, path, *, reference=None, executed=None, goal=None,
            title: str | None = None, fps: int = FPS, scale: float = 0.025) -> Path:
     """Write the motion ``q(times)`` of ``robot`` as an offline interactive 3D replay.
@@ -226,7 +238,7 @@ def replay(robot, times, q, path, *, reference=None, executed=None, goal=None,
     frames, qf = _resampled(times, q, int(fps))
     poses = _poses(robot, qf)
     commands = []
-    from_urdf = geometry.shapes(robot)
+    from_urdf = _file_shapes(robot)
     if from_urdf:                # the model's own shapes on their bodies (-1: the root)
         for j, (body, shape, pose) in enumerate(from_urdf):
             where = "root" if body < 0 else f"body{body}"

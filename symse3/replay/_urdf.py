@@ -20,10 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["shapes", "MAX_MESH_BYTES"]
+from symse3.replay._three import MAX_MESH_BYTES, Z_TO_Y, box, cylinder, points, sphere
 
-#: The largest total size of the visual meshes the replay embeds (bytes).
-MAX_MESH_BYTES = 2_000_000
+__all__ = ["shapes"]
+
 _READABLE = (".stl", ".obj")
 
 
@@ -83,34 +83,6 @@ def read_mesh(path: Path) -> np.ndarray:
                        for i, w in enumerate(words) if w == "vertex"], dtype=np.float32)
 
 
-#: three.js cylinders lie along y; URDF's and MuJoCo's along z
-Z_TO_Y = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])
-
-
-def box(x: float, y: float, z: float) -> dict:
-    """A three.js box of full sides x, y, z."""
-    return {"type": "BoxGeometry", "width": x, "height": y, "depth": z}
-
-
-def sphere(radius: float) -> dict:
-    return {"type": "SphereGeometry", "radius": radius, "widthSegments": 16,
-            "heightSegments": 12}
-
-
-def cylinder(radius: float, length: float) -> dict:
-    """A three.js cylinder (along its y axis: turn it by :data:`Z_TO_Y`)."""
-    return {"type": "CylinderGeometry", "radiusTop": radius, "radiusBottom": radius,
-            "height": length, "radialSegments": 24}
-
-
-def points(xyz: np.ndarray, decimals: int = 5) -> dict:
-    """A three.js buffer geometry of (n, 3) points: triangle corners for a mesh, the vertices
-    of a line."""
-    return {"type": "BufferGeometry", "data": {"attributes": {"position": {
-        "itemSize": 3, "type": "Float32Array", "normalized": False,
-        "array": [round(float(v), decimals) for v in np.ravel(xyz)]}}}}
-
-
 def _geometry(element, urdf: Path):
     """(three.js geometry dict, 4x4 correction) of a URDF ``<geometry>``; None if unreadable."""
     box_, cylinder_ = element.find("box"), element.find("cylinder")
@@ -144,18 +116,9 @@ def _kind(links, urdf: Path) -> str:
     return "visual" if total <= MAX_MESH_BYTES else "collision"
 
 
-def shapes(robot) -> list[tuple[int, dict, np.ndarray]]:
-    """The robot's URDF (or MJCF: :mod:`symse3._replay_mjcf`) geometry as ``(body index,
-    three.js geometry, 4x4 pose in the body's frame)`` (body -1: the root); empty when the
-    robot has no model file or its file no geometry."""
-    urdf = getattr(robot, "source", None)
-    if urdf is not None and Path(urdf).suffix.lower() == ".xml":
-        from symse3 import _replay_mjcf  # noqa: PLC0415
-
-        return _replay_mjcf.shapes(robot, urdf)
-    if urdf is None or Path(urdf).suffix.lower() != ".urdf":
-        return []
-    urdf = Path(urdf)
+def shapes(robot, urdf: Path) -> list[tuple[int, dict, np.ndarray]]:
+    """The robot's URDF geometry as ``(body index, three.js geometry, 4x4 pose in the body's
+    frame)`` (body -1: the root); empty when its file has no geometry."""
     links = ET.parse(urdf).getroot().findall("link")
     kind = _kind(links, urdf)
     model, out = robot.pin_model, []

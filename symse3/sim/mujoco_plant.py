@@ -23,6 +23,7 @@ import numpy as np
 
 from symse3 import codegen
 from symse3.codegen import CFunction
+from symse3.sim.step import controller_function, observation_function, parameter_layout
 
 __all__ = ["model", "run"]
 
@@ -52,9 +53,7 @@ def model(robot, plant_limits, lag, dt):
 
 @functools.cache
 def _compiled_controller(robot, controller, weighting, posture):
-    from symse3 import sim
-
-    f = sim.controller_function(robot, controller, weighting, posture)
+    f = controller_function(robot, controller, weighting, posture)
     return CFunction(codegen.build([f], f.name()).library, f)
 
 
@@ -62,11 +61,9 @@ def run(robot, controller, weighting, x0, refs, p, steps, plant_limits, compiled
         posture="fixed"):
     """(X, Y, E, wall) of a run on MuJoCo, in the layouts of :func:`symse3.sim.run_function`
     (states, step outputs, observations); ``wall`` the seconds of the loop."""
-    from symse3 import sim
-
     mujoco = _mujoco()
     n = robot.nq
-    P = {k: p[s] for k, (s, _) in sim.parameter_layout(n).items()}
+    P = {k: p[s] for k, (s, _) in parameter_layout(n).items()}
     dt, lag = float(P["dt"][0]), P["lag"]
     m = model(robot, plant_limits, lag, dt)
     data = mujoco.MjData(m)
@@ -75,7 +72,7 @@ def run(robot, controller, weighting, x0, refs, p, steps, plant_limits, compiled
     if compiled:
         ctrl = _compiled_controller(robot, controller, weighting, posture)
     else:  # CasADi's virtual machine; a one-output Function returns its DM, not a list
-        f = sim.controller_function(robot, controller, weighting, posture)
+        f = controller_function(robot, controller, weighting, posture)
 
         def ctrl(*args):
             return [np.array(f(*args))]
@@ -93,9 +90,9 @@ def run(robot, controller, weighting, x0, refs, p, steps, plant_limits, compiled
         mujoco.mj_step(m, data)
         x = X[:, k + 1]
         x[:n], x[n:2 * n] = data.qpos, data.qvel
-        x[2 * n:3 * n] = y[:n]  # ideal actuators record the command (sim_step._finish)
+        x[2 * n:3 * n] = y[:n]  # ideal actuators record the command (symse3.sim.step._finish)
         x[2 * n + lagged] = data.act[act_index]
         x[3 * n:] = P["drift_rate"] * (k + 1) * dt + P["drift_scale"] * (x[:n] - q_init)
     wall = time.perf_counter() - t0
-    E = np.array(sim.observation_function(robot).map(steps + 1)(X, refs[:, :steps + 1], p))
+    E = np.array(observation_function(robot).map(steps + 1)(X, refs[:, :steps + 1], p))
     return X, Y, E, wall

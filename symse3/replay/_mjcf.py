@@ -4,7 +4,7 @@ compiled them.
 MuJoCo's compiled model has every geom's type, size and pose in its body's frame, and the
 meshes already read (vertices and faces, in the geom's frame). The visual geoms are those that
 collide with nothing (``contype = conaffinity = 0``, Menagerie's ``visual`` class); they are
-drawn when their meshes fit in :data:`symse3._replay_geometry.MAX_MESH_BYTES`, else the
+drawn when their meshes fit in :data:`symse3.replay._three.MAX_MESH_BYTES`, else the
 collision geoms (often primitives), as for a URDF. A body of the file is a frame of the robot's
 reduced model (``Robot.from_mjcf``: bodies fixed or locked to a moving body keep their frame
 there), so every geom lands on the body of :func:`symse3.robot.algorithms.link_poses` that
@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from symse3 import _replay_geometry as geometry
+from symse3.replay import _three as geometry
 
 __all__ = ["shapes"]
 

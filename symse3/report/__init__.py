@@ -16,7 +16,7 @@ to its code,
   them), and consistency checks (true by construction: a failure there is a bug, not a failed
   reproduction).
 
-The report (``report.md`` and ``report.html`` from the same data, :mod:`symse3._report_pages`)
+The report (``report.md`` and ``report.html`` from the same data, :mod:`symse3.report._pages`)
 opens with the run's conditions and the verdict table, one row per claim, computed from the
 numbers just measured, and the steps that failed or were skipped with their reason; then every
 figure with its caption and its files; then every number, grouped per step, with its label and
@@ -41,9 +41,9 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from symse3 import _report_pages
-from symse3._conditions import RunConditions
-from symse3._report_pages import KINDS, MAX_ROWS, value_text
+from symse3.report import _pages as _report_pages
+from symse3.report._pages import KINDS, MAX_ROWS, value_text
+from symse3.report.conditions import RunConditions
 
 __all__ = ["Claim", "Section", "section_for", "not_run", "verdicts", "failed", "write", "KINDS",
            "MAX_ROWS", "RunConditions"]
