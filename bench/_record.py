@@ -10,10 +10,14 @@ figure is typed nowhere and two pages cannot disagree. Commit the JSON with the 
 from __future__ import annotations
 
 import json
+import os
 import time
 from pathlib import Path
 
 from symse3.report.conditions import RunConditions
+
+# benchmarks time optimised code: no quick (-O0) first build of a library missing from the cache
+os.environ["SYMSE3_QUICK"] = "0"
 
 DATA = Path(__file__).resolve().parent.parent / "docs" / "data"
 

@@ -79,7 +79,7 @@ def build(builder, name: str):
     if not collected.functions:
         return first
     try:
-        library = codegen.build(list(collected.functions.values()), name)
+        library = codegen.build(list(collected.functions.values()), name, quick=True)
     except codegen.CompilerNotFound:
         warnings.warn(f"no C compiler: {name} runs in CasADi's virtual machine (slower)",
                       RuntimeWarning, stacklevel=2)

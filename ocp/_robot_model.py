@@ -16,6 +16,7 @@ stages: exact second derivatives at the cost of the generated code.
 from __future__ import annotations
 
 import functools
+import threading
 import warnings
 
 import casadi as ca
@@ -97,22 +98,39 @@ def _torque_functions(robot):
             ca.Function(f"{name}_value", [x, u, s], [tau], ["x", "u", "s"], ["tau"]))
 
 
-@functools.cache
 def point_functions(robot, compiled: bool = True) -> dict[str, ca.Function]:
     """The per-point functions of the robot (module docstring), generated to C and loaded
     (``compiled``; CasADi's virtual machine, same results, when there is no C compiler), or as
-    SX functions (to be generated with a larger function that calls them)."""
+    SX functions (to be generated with a larger function that calls them). Built once per
+    robot, whichever thread asks first (a RobotPlanner's IPOPT call and its interior point)."""
+    if not compiled:
+        return _symbolic_points(robot)
+    with _COMPILING:
+        return _compiled_points(robot)
+
+
+_COMPILING = threading.Lock()
+
+
+@functools.cache
+def _symbolic_points(robot) -> dict[str, ca.Function]:
     cost, cost_h = _cost_functions(robot)
     torque, torque_h, along, value = _torque_functions(robot)
-    functions = {"cost": cost, "cost_hessian": cost_h, "torque": torque,
-                 "torque_hessian": torque_h, "torque_along": along, "torque_value": value}
-    if not compiled:
-        return functions
+    return {"cost": cost, "cost_hessian": cost_h, "torque": torque,
+            "torque_hessian": torque_h, "torque_along": along, "torque_value": value}
+
+
+@functools.cache
+def _compiled_points(robot) -> dict:
+    functions = _symbolic_points(robot)
+    along, value = functions["torque_along"], functions["torque_value"]
     try:
-        lib = codegen.build(list(functions.values()), f"{robot.name}_ocp_points", batch=True)
+        # quick: a new robot's first solution does not wait for gcc's optimiser (-O1: 17 s)
+        lib = codegen.build(list(functions.values()), f"{robot.name}_ocp_points", batch=True,
+                            quick=True)
     except codegen.CompilerNotFound:
         warnings.warn("no C compiler: the robot motion problem runs in CasADi's virtual "
-                      "machine (slower)", RuntimeWarning, stacklevel=2)
+                      "machine (slower)", RuntimeWarning, stacklevel=3)
         return {**functions, "torque_along_batch": _numeric._VirtualMachine(along),
                 "torque_value_batch": _numeric._VirtualMachine(value)}
     # the torque between grid points, sampled after every solve (values) and polished near the

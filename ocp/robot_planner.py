@@ -59,8 +59,9 @@ class RobotPlanner:
         Interior-point iterations per call before the call falls back to IPOPT.
     specialised : bool
         How the interior point is compiled. False (default): its stage kernels once per robot
-        and metric, for every N (about 20 s with an empty cache for the paper robot; a new N
-        compiles nothing), the horizon loop in CasADi's virtual machine; True: the whole
+        and metric, for every N (in the background during the first call; with an empty cache
+        at -O0 first, about 6 s for the paper robot; a new N compiles nothing), the horizon
+        loop in CasADi's virtual machine; True: the whole
         iteration generated to C for this N (minutes of gcc and an 11 MB source for the paper
         robot, per N), the same iterates, a warm re-solve about 1.1x faster (docs/ocp.md).
 
@@ -84,11 +85,27 @@ class RobotPlanner:
         self.metric = _as_metric(metric)
         self.regularization = check_real(regularization, "regularization")
         self.tol, self.max_iter = check_real(tol, "tol"), int(max_iter)
-        t0 = time.perf_counter()
-        self.ip = self._interior_point(bool(specialised))
-        self.build_time = time.perf_counter() - t0
+        # the interior point is built (and compiled) in the background: the first call goes
+        # through IPOPT and needs only the per-point C
+        pool = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="symse3-planner")
+        self._building = pool.submit(self._timed, bool(specialised), time.perf_counter())
+        pool.shutdown(wait=False)
         self._last = None     # (RobotMotion, interior-point duals or None)
         self._lock = threading.Lock()
+
+    def _timed(self, specialised: bool, t0: float) -> tuple[InteriorPoint, float]:
+        return self._interior_point(specialised), time.perf_counter() - t0
+
+    @property
+    def ip(self) -> InteriorPoint:
+        """The interior point (waits for its build: from the constructor on, in the
+        background; the first call returns once it is built)."""
+        return self._building.result()[0]
+
+    @property
+    def build_time(self) -> float:
+        """Seconds from the constructor to the interior point built (waits for it)."""
+        return self._building.result()[1]
 
     def _interior_point(self, specialised: bool) -> InteriorPoint:
         robot, n = self.robot, self.robot.nq
@@ -135,6 +152,7 @@ class RobotPlanner:
             self.robot, q0, gf, T, N=self.N, Xf=Xf, dq0=dq0, metric=self.metric,
             limits=self.limits, regularization=self.regularization, warm_start=warm)
         motion.stats["solver"] = "ipopt"
+        self._building.result()  # a build error is raised here; the next call does not wait
         self._last = (motion, None)
         return motion
 

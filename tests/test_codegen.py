@@ -5,6 +5,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import stat
+import time
 import zlib
 
 import casadi as ca
@@ -230,3 +231,40 @@ def test_large_sources_compile_at_a_lower_optimisation_level():
     assert "-O3" in small and codegen.LARGE_OPT not in small
     assert codegen.LARGE_OPT in large and "-O3" not in large
     assert [f for f in small if f != "-O3"] == [f for f in large if f != codegen.LARGE_OPT]
+
+
+def test_quick_build_serves_now_and_leaves_the_optimised_one_to_the_background(
+        fresh_cache, monkeypatch):
+    """build(quick=True) with no optimised library in the cache: a -O0 library now (the same
+    values), the optimised library compiled by a background process; the next quick build
+    loads that one without compiling anything."""
+    monkeypatch.setattr(codegen, "QUICK_SOURCE", 0)
+    f = se3.exp.function()
+    x = ca.DM([0.3, -2.0, 1.1, 0.5, 0.2, -0.7])
+    quick = codegen.build([f], "tiered", quick=True)
+    assert np.max(np.abs(quick[f.name()](x).full() - f(x).full())) < 1e-14
+    assert len(list(fresh_cache.glob("tiered-*"))) == 2   # the quick entry and the optimised one
+
+    def libraries():
+        return list(fresh_cache.glob("tiered-*/tiered-*.so"))
+
+    deadline = time.monotonic() + 120
+    while len(libraries()) < 2:
+        assert time.monotonic() < deadline, "the background compile did not finish"
+        time.sleep(0.2)
+    monkeypatch.setattr(codegen, "_compile", lambda *args: pytest.fail("compiled again"))
+    again = codegen.build([f], "tiered", quick=True)
+    assert again.library != quick.library
+    assert again.library == codegen.build([f], "tiered").library   # the optimised one
+    assert np.max(np.abs(again[f.name()](x).full() - f(x).full())) < 1e-14
+
+
+def test_quick_flags_and_a_small_source(fresh_cache):
+    """quick=True compiles at QUICK_OPT, and only sources above QUICK_SOURCE bytes: below, one
+    optimised library."""
+    cc = codegen.find_compiler()
+    assert codegen.QUICK_OPT in codegen.compile_flags(cc, quick=True)
+    assert codegen.QUICK_OPT not in codegen.compile_flags(cc, source_bytes=10**7)
+    f = so3.exp.function()
+    assert codegen.build([f], "small", quick=True).library == codegen.build([f], "small").library
+    assert len(list(fresh_cache.glob("small-*"))) == 1

@@ -47,6 +47,8 @@ from symse3.codegen.compiler import (
     LARGE_SOURCE,
     NATIVE,
     NO_INTERPOSITION,
+    QUICK_OPT,
+    QUICK_SOURCE,
     CompilerNotFound,
     compile_flags,
     find_compiler,
@@ -56,7 +58,7 @@ from symse3.codegen.compiler import (
 __all__ = ["build", "batch", "generate", "CompiledLibrary", "CFunction", "BatchFunction",
            "CompilerNotFound", "CompileError", "LoadError", "CacheWarning", "cache_dir",
            "find_compiler", "compile_flags", "native_target", "CFLAGS", "NATIVE",
-           "NO_INTERPOSITION", "LARGE_SOURCE", "LARGE_OPT"]
+           "NO_INTERPOSITION", "LARGE_SOURCE", "LARGE_OPT", "QUICK_SOURCE", "QUICK_OPT"]
 
 class CompileError(RuntimeError):
     """The C compiler rejected the generated code; the message carries its output."""
@@ -137,7 +139,7 @@ def _first_line(err: Exception) -> str:
 
 
 def build(functions, name: str, directory=None, native: bool = True,
-          batch: bool = False) -> CompiledLibrary:
+          batch: bool = False, quick: bool = False) -> CompiledLibrary:
     """Generate, compile and load C code for one or more ``casadi.Function`` objects.
 
     Parameters
@@ -153,6 +155,14 @@ def build(functions, name: str, directory=None, native: bool = True,
         for a library that is to run on other machines of the same architecture.
     batch : bool
         Also compile each function's ``<f>_batch`` loop (for :func:`batch`).
+    quick : bool
+        For a source above :data:`QUICK_SOURCE` bytes whose optimised library is not in the
+        cache yet: compile it at :data:`QUICK_OPT` now (seconds instead of tens of seconds),
+        and the optimised library in a background process at low priority
+        (``symse3.codegen._background``). The quick library serves the calls of this process;
+        a later build finds the optimised one. The results agree to rounding (the compilers
+        order floating-point operations differently). The environment variable
+        ``SYMSE3_QUICK=0`` turns this off (the benchmarks do: they time optimised code).
 
     Returns
     -------
@@ -182,15 +192,18 @@ def build(functions, name: str, directory=None, native: bool = True,
     cc = find_compiler()
     with tempfile.TemporaryDirectory() as tmp:
         c_tmp, h_tmp = generate(functions, name, Path(tmp), batch)
-        source = c_tmp.read_bytes() + h_tmp.read_bytes()
-        flags = compile_flags(cc, native, len(source))
-        target = native_target(cc) if NATIVE in flags else ""
-        key = source + " ".join([cc, *flags, target]).encode()
-        digest = hashlib.sha256(key).hexdigest()[:16]
-        root = None if directory is not None else cache_dir()
-        out = Path(directory) if root is None else root / f"{name}-{digest}"
-        library = out / f"{name}-{digest}{'.dll' if sys.platform == 'win32' else '.so'}"
-        sources = {out / c_tmp.name: c_tmp.read_bytes(), out / h_tmp.name: h_tmp.read_bytes()}
+        files = {c_tmp.name: c_tmp.read_bytes(), h_tmp.name: h_tmp.read_bytes()}
+    size = sum(map(len, files.values()))
+    flags = compile_flags(cc, native, size)
+    root = None if directory is not None else cache_dir()
+    out, library = _place(name, files, cc, flags, directory, root)
+    sources = {out / file: data for file, data in files.items()}
+    if (quick and os.environ.get("SYMSE3_QUICK", "1") != "0" and root is not None
+            and size > QUICK_SOURCE and not library.exists()
+            and _optimise_later(cc, flags, sources, library)):
+        flags = compile_flags(cc, native, size, quick=True)
+        out, library = _place(name, files, cc, flags, None, root)
+        sources = {out / file: data for file, data in files.items()}
     if root is not None:
         _cache.sweep(root)  # interrupted builds of other libraries (their keys may differ)
     c_file, header = sources
@@ -205,6 +218,36 @@ def build(functions, name: str, directory=None, native: bool = True,
                 raise
             # the folder was deleted while the compiler ran ("delete the cache at any time"):
             # build once more
+
+
+def _place(name: str, files: dict[str, bytes], cc: str, flags: list[str], directory, root):
+    """The folder and library path of a build, named by a key of the source, the compiler
+    command and the CPU that ``-march=native`` resolves to: ``directory``, or a folder of the
+    cache ``root``."""
+    target = native_target(cc) if NATIVE in flags else ""
+    key = b"".join(files.values()) + " ".join([cc, *flags, target]).encode()
+    digest = hashlib.sha256(key).hexdigest()[:16]
+    out = Path(directory) if directory is not None else root / f"{name}-{digest}"
+    return out, out / f"{name}-{digest}{'.dll' if sys.platform == 'win32' else '.so'}"
+
+
+def _optimise_later(cc: str, flags: list[str], sources: dict[Path, bytes],
+                    library: Path) -> bool:
+    """Write the sources of ``library`` into its cache entry and start its compile in a
+    background process (``symse3.codegen._background``); True if it is started or already
+    under way in another process, False where no process can be started."""
+    with _cache.entry(library.parent, blocking=False) as free:
+        if not free:
+            return True  # another process holds the entry: it is compiling this library
+        _write_sources(sources, warn=True)
+    c_file = next(path for path in sources if path.suffix == ".c")
+    try:
+        subprocess.Popen([sys.executable, "-m", "symse3.codegen._background", cc, str(c_file),
+                          str(library), *flags], stdin=subprocess.DEVNULL,
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    except OSError:
+        return False
+    return True
 
 
 def _write_sources(sources: dict[Path, bytes], warn: bool) -> None:
@@ -244,9 +287,10 @@ def _load_healed(functions, cc: str, flags: list[str], c_file: Path, library: Pa
 
 
 def batch(function: ca.Function, name: str | None = None, directory=None,
-          native: bool = True) -> BatchFunction:
-    """``function`` compiled with its batch loop (:func:`build` with ``batch=True``, cached),
-    loaded as a :class:`~symse3.codegen.cfunction.BatchFunction`: n evaluations in one C call.
+          native: bool = True, quick: bool = False) -> BatchFunction:
+    """``function`` compiled with its batch loop (:func:`build` with ``batch=True``, cached;
+    ``quick`` as there), loaded as a :class:`~symse3.codegen.cfunction.BatchFunction`: n
+    evaluations in one C call.
 
     >>> import numpy as np
     >>> from symse3 import se3
@@ -256,7 +300,7 @@ def batch(function: ca.Function, name: str | None = None, directory=None,
     >>> np.allclose(pose[1].reshape(4, 4).T, se3.exp(xi[1]))
     True
     """
-    lib = build([function], name or function.name(), directory, native, batch=True)
+    lib = build([function], name or function.name(), directory, native, batch=True, quick=quick)
     return BatchFunction(lib.library, function)
 
 

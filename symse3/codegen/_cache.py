@@ -137,15 +137,23 @@ def _thread_lock(folder: Path) -> threading.Lock:
 
 
 @contextlib.contextmanager
-def entry(folder: Path):
+def entry(folder: Path, blocking: bool = True):
     """Hold the lock of the cache entry ``folder`` (created if missing): one holder at a time,
     among threads and processes. The holder's first act is to remove the temporaries of
-    interrupted builds there."""
-    with _thread_lock(folder):  # flock alone serialises threads too on Linux, not everywhere
+    interrupted builds there. ``blocking=False``: yields None, holding nothing, when another
+    holds it."""
+    lock = _thread_lock(folder)  # flock alone serialises threads too on Linux, not everywhere
+    if not lock.acquire(blocking):
+        yield None
+        return
+    try:
         folder.mkdir(parents=True, exist_ok=True)
-        with _flocked(folder, blocking=True):
-            _remove_temporaries(folder)
-            yield folder
+        with _flocked(folder, blocking) as free:
+            if free:
+                _remove_temporaries(folder)
+            yield folder if free else None
+    finally:
+        lock.release()
 
 
 @contextlib.contextmanager

@@ -11,8 +11,8 @@ import os
 import shutil
 import subprocess
 
-__all__ = ["CFLAGS", "NATIVE", "NO_INTERPOSITION", "LARGE_SOURCE", "LARGE_OPT",
-           "CompilerNotFound", "find_compiler", "native_target", "compile_flags"]
+__all__ = ["CFLAGS", "NATIVE", "NO_INTERPOSITION", "LARGE_SOURCE", "LARGE_OPT", "QUICK_SOURCE",
+           "QUICK_OPT", "CompilerNotFound", "find_compiler", "native_target", "compile_flags"]
 
 CFLAGS = ["-O3", "-fPIC", "-shared"]
 NATIVE = "-march=native"
@@ -27,6 +27,11 @@ NO_INTERPOSITION = "-fno-semantic-interposition"
 #: re-solve 10 % faster).
 LARGE_SOURCE = 1_000_000
 LARGE_OPT = "-O1"
+#: ``build(..., quick=True)``: sources above this many bytes whose optimised library is not in
+#: the cache yet are compiled at :data:`QUICK_OPT` first (the paper robot's 2.2 MB of per-point
+#: OCP functions: 4 s at -O0, 17 s at -O1; their evaluation about 1.3-2x slower at -O0).
+QUICK_SOURCE = 100_000
+QUICK_OPT = "-O0"
 
 
 class CompilerNotFound(RuntimeError):
@@ -70,13 +75,15 @@ def _accepts(cc: str, flag: str) -> bool:
     return probe.returncode == 0
 
 
-def compile_flags(cc: str, native: bool = True, source_bytes: int = 0) -> list[str]:
+def compile_flags(cc: str, native: bool = True, source_bytes: int = 0,
+                  quick: bool = False) -> list[str]:
     """The flags :func:`build` compiles with: :data:`CFLAGS` (``-O3`` replaced by
-    :data:`LARGE_OPT` for sources above :data:`LARGE_SOURCE` bytes), :data:`NO_INTERPOSITION`
-    if ``cc`` has it, and ``-march=native`` if asked for and ``cc`` has it."""
+    :data:`LARGE_OPT` for sources above :data:`LARGE_SOURCE` bytes, by :data:`QUICK_OPT` if
+    ``quick``), :data:`NO_INTERPOSITION` if ``cc`` has it, and ``-march=native`` if asked for
+    and ``cc`` has it."""
     flags = list(CFLAGS)
-    if source_bytes > LARGE_SOURCE:
-        flags = [LARGE_OPT if f == "-O3" else f for f in flags]
+    if quick or source_bytes > LARGE_SOURCE:
+        flags = [(QUICK_OPT if quick else LARGE_OPT) if f == "-O3" else f for f in flags]
     if _accepts(cc, NO_INTERPOSITION):
         flags.append(NO_INTERPOSITION)
     return [*flags, NATIVE] if native and native_target(cc) else flags
