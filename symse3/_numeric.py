@@ -289,7 +289,7 @@ def _compile(function: ca.Function):
     from symse3 import codegen
 
     try:
-        return codegen.batch(function, f"symse3_{function.name()}", quick=True)
+        return codegen.batch(function, f"symse3_{function.name()}")
     except codegen.CompilerNotFound as err:
         warnings.warn(f"symse3: {err}; numeric calls of {function.name()} run in CasADi's "
                       "virtual machine instead of generated C (10-100x slower)", NumericWarning,
