@@ -33,12 +33,15 @@ DURATION, DT, PY_SECONDS = 10.0, 1e-3, 1.0
 
 
 def reference_curve(robot):
-    """The paper setting's reference (6 s), held at rest afterwards: a De Casteljau cubic from
-    fk(PAPER_Q0) to a pose 1.2 m and 150 deg away that ends at rest, T = 8 s, then held."""
+    """A reference like the paper setting's, held at rest afterwards: a De Casteljau cubic from
+    fk(PAPER_Q0) to a pose 1.2 m and 90 deg away that ends at rest, T = 8 s, then held. (The
+    paper's 150 deg pushes wrist joint 5 onto its +100 deg stop from about 6 s on, and the run
+    ends 0.13 rad off; at 90 deg the joint stays within 88.5 deg and the run ends 9e-6 rad and
+    5e-6 m off.)"""
     from symse3 import casteljau, se3, so3
 
     g0 = robot.fk(sim.PAPER_Q0)
-    Rf = so3.exp(np.radians(150.0) * np.array([1.0, -1.0, 1.0]) / np.sqrt(3.0)) @ g0[:3, :3]
+    Rf = so3.exp(np.radians(90.0) * np.array([1.0, -1.0, 1.0]) / np.sqrt(3.0)) @ g0[:3, :3]
     gf = se3.pose(Rf, g0[:3, 3] + [1.2, 0.0, 0.0])
     X0 = np.r_[0.0, 0.0, 0.15, g0[:3, :3].T @ [0.25, 0.0, 0.0]]
     return casteljau.cubic(g0, X0, gf, np.zeros(6), "double_geodesic", 8.0)
