@@ -35,6 +35,7 @@ and solved by IPOPT with exact Hessians; boundary data, T and eps are parameters
 
 from __future__ import annotations
 
+import concurrent.futures
 import functools
 import time
 from dataclasses import dataclass, field
@@ -315,9 +316,14 @@ def solve_robot_motion(robot, q0, gf, T: float, *, N: int = 60, Xf=None, dq0=Non
     if options is not None and not isinstance(options, dict):
         raise ValueError(f"options: expected a dict of IPOPT options, got {options!r}")
     M_bytes = np.ascontiguousarray(metric.M, dtype=float).tobytes()
-    cached = _problem.cache_info().currsize
-    prob = _problem(robot, N, M_bytes, bool(limits), tuple(sorted((options or {}).items())))
-    build_time = prob.build_time if _problem.cache_info().currsize > cached else 0.0
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        # a cold start's guess (the IK along a De Casteljau cubic) is made while the NLP is
+        # built: a new robot's compilers run at once
+        guess = None if warm_start is not None else pool.submit(
+            _initial_guess, robot, q0, dq0, gf, Xf, T, N)
+        cached = _problem.cache_info().currsize
+        prob = _problem(robot, N, M_bytes, bool(limits), tuple(sorted((options or {}).items())))
+        build_time = prob.build_time if _problem.cache_info().currsize > cached else 0.0
     layout = prob.stage_nlp.layout
     p = np.concatenate([np.tile([T / N, eps], N), gf[:3, :3].ravel(order="F"), gf[:3, 3], Xf])
     n_checks = len(CHECKS) * N + 1
@@ -335,7 +341,7 @@ def solve_robot_motion(robot, q0, gf, T: float, *, N: int = 60, Xf=None, dq0=Non
         if lam[0] is None or lam[0].shape != (layout.n_g,):
             lam = None
     else:
-        _, x, jerk = _initial_guess(robot, q0, dq0, gf, Xf, T, N)
+        _, x, jerk = guess.result()
         hi, lo = np.zeros((n_checks, robot.nq)), np.zeros((n_checks, robot.nq))
         lam = None
     w0 = layout.pack(x, jerk)
