@@ -18,6 +18,9 @@ cache folder that belongs to the user and that no other account may write; one t
 created, written or trusted falls back to a per-user folder in the system's temporary directory,
 else to a private folder, with a warning.
 
+``build(..., quick=True)`` compiles a large library that is not in the cache yet at ``-O0`` first
+and leaves the optimised build to a background process (a new robot's first OCP solution).
+
 ``build(..., batch=True)`` also compiles a loop over n items per function, which
 :func:`batch` loads as a :class:`~symse3.codegen.cfunction.BatchFunction`; :class:`CFunction`
 calls one function with numpy buffers (both in ``symse3.codegen.cfunction``). The compiler and

@@ -3,8 +3,7 @@ process: ``python -m symse3.codegen._background CC C_FILE LIBRARY FLAG...``.
 
 It runs at low priority (nice 10), under the lock of the library's cache entry (one compile
 however many processes start one), and gives up silently: nobody waits for it, and a process
-that finds no optimised library compiles the quick one again (it is in the cache) and starts
-another.
+that finds no optimised library loads the quick one from the cache and starts another.
 """
 
 from __future__ import annotations
