@@ -244,10 +244,12 @@ def _optimise_later(cc: str, flags: list[str], sources: dict[Path, bytes],
             return True  # another process holds the entry: it is compiling this library
         _write_sources(sources, warn=True)
     c_file = next(path for path in sources if path.suffix == ".c")
+    # the child imports this symse3, wherever it was imported from
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
     try:
         subprocess.Popen([sys.executable, "-m", "symse3.codegen._background", cc, str(c_file),
                           str(library), *flags], stdin=subprocess.DEVNULL,
-                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
     except OSError:
         return False
     return True

@@ -26,6 +26,7 @@ def finish(cc: str, c_file: Path, library: Path, flags: list[str]) -> None:
 
 if __name__ == "__main__":
     with contextlib.suppress(Exception):
-        os.nice(10)
+        if hasattr(os, "nice"):  # not on Windows
+            os.nice(10)
         cc, c_file, library, *flags = sys.argv[1:]
         finish(cc, Path(c_file), Path(library), flags)
