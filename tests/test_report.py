@@ -2,7 +2,9 @@
 
 import csv
 import json
+import subprocess
 from importlib import metadata
+from pathlib import Path
 
 import pytest
 
@@ -115,6 +117,16 @@ def test_header_gives_the_run_conditions(tmp_path):
     for fact in (conditions.commit, conditions.cpu, f"{conditions.cores} cores", "load",
                  "CasADi", "Pinocchio", "MuJoCo", "NumPy", "Python", metadata.version("casadi")):
         assert fact in head, fact
+
+
+def test_the_commit_is_that_of_the_clone():
+    """Run from a clone (as the tests are), the header's commit is the clone's HEAD."""
+    clone = Path(__file__).resolve().parent.parent
+    head = subprocess.run(["git", "-C", str(clone), "rev-parse", "--short=12", "HEAD"],
+                          capture_output=True, text=True)
+    if head.returncode != 0 or not (clone / ".git").exists():
+        pytest.skip("the tests do not run from a git clone")
+    assert report.RunConditions.now().commit.startswith(head.stdout.strip())
 
 
 def test_claims_by_kind_and_what_fails_a_run(tmp_path):

@@ -21,7 +21,8 @@ __all__ = ["RunConditions", "PACKAGES"]
 #: distributions whose versions the header gives (PyPI names; ``pin`` is Pinocchio)
 PACKAGES = {"Python": None, "symse3": "symse3", "CasADi": "casadi", "Pinocchio": "pin",
             "MuJoCo": "mujoco", "NumPy": "numpy", "matplotlib": "matplotlib"}
-_REPO = Path(__file__).resolve().parent.parent
+#: the top of the clone symse3 runs from, if it does (this file: symse3/report/conditions.py)
+_REPO = Path(__file__).resolve().parents[2]
 
 
 def _git(*args) -> subprocess.CompletedProcess:
