@@ -28,7 +28,7 @@ import casadi as ca
 import numpy as np
 
 from symse3 import se3
-from symse3._dual import check_numeric, check_real
+from symse3._checks import check_numeric, check_real
 from symse3.ocp import _stages, riccati, spline
 from symse3.ocp.spline import SplineResult
 

@@ -45,7 +45,7 @@ import numpy as np
 
 from symse3 import casteljau, ik
 from symse3 import metric as _metric
-from symse3._dual import check_numeric, check_real
+from symse3._checks import check_numeric, check_real
 from symse3._threads import PerThread
 from symse3.ocp import _stages
 from symse3.ocp._robot_limits import _ROUNDS, _margins, tighten, torque_peaks  # noqa: F401

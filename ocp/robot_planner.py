@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from symse3._dual import check_real
+from symse3._checks import check_real
 from symse3.ocp import robot as _robot
 from symse3.ocp._robot_model import RobotModel, point_functions
 from symse3.ocp.interior import InteriorPoint

@@ -33,7 +33,7 @@ import numpy as np
 
 from symse3 import casteljau, se3
 from symse3 import metric as _metric
-from symse3._dual import check_numeric
+from symse3._checks import check_numeric
 
 # the discretisation and its NLP; the private names are re-exported for the stage form
 # (planner), trajectory, _stages, _robot_model, the bench and the tests

@@ -19,18 +19,7 @@ import inspect
 import casadi as ca
 import numpy as np
 
-# the argument kinds and checks, imported from here by the modules of the front doors
-from symse3._checks import (  # noqa: F401
-    KINDS,
-    ORTHONORMAL_TOL,
-    SYMBOLIC,
-    check_numeric,
-    check_real,
-    check_rotation,
-    check_symbolic,
-    is_symbolic,
-    spec,
-)
+from symse3._checks import SYMBOLIC, check_numeric, check_symbolic, spec
 from symse3._numeric import FrontDoor
 
 

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from symse3._dual import check_real, is_symbolic
+from symse3._checks import check_real, is_symbolic
 
 __all__ = ["Limits", "PlantLimits", "NO_PLANT_LIMITS", "effort_limits", "default_margins",
            "saturate", "joint_limit_term", "stop_torque", "stop_parameters", "excursions",

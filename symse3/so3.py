@@ -28,7 +28,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from symse3._dual import check_numeric, dual
+from symse3._checks import check_numeric
+from symse3._dual import dual
 from symse3._series import _TWO_PI_HI, _TWO_PI_LO, blend, coefficients, horner, quadrant_angle
 
 __all__ = ["hat", "vee", "exp", "log", "right_jacobian", "right_jacobian_inv", "left_jacobian",

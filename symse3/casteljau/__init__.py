@@ -57,7 +57,7 @@ import math
 import casadi as ca
 import numpy as np
 
-from symse3._dual import check_numeric, is_symbolic
+from symse3._checks import check_numeric, is_symbolic
 from symse3.casteljau._curve import Curve
 from symse3.casteljau._expr import (
     STRUCTURES,

@@ -12,7 +12,7 @@ import casadi as ca
 import numpy as np
 
 from symse3 import _numeric
-from symse3._dual import is_symbolic
+from symse3._checks import is_symbolic
 from symse3.casteljau._expr import _numeric_evaluator
 
 # Relative tolerance on the time domain for numeric evaluation.

@@ -20,7 +20,8 @@ import casadi as ca
 import numpy as np
 
 from symse3 import _spd, redundancy, se3
-from symse3._dual import SYMBOLIC, is_symbolic, to_numpy
+from symse3._checks import SYMBOLIC, is_symbolic
+from symse3._dual import to_numpy
 from symse3.control.workspace import SYMMETRY_TOL
 
 __all__ = ["WEIGHTINGS", "PULLBACKS", "weighted_pseudoinverse", "null_space_projector",

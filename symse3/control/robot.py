@@ -15,7 +15,8 @@ import casadi as ca
 import numpy as np
 
 from symse3 import limits
-from symse3._dual import check_numeric, to_numpy
+from symse3._checks import check_numeric
+from symse3._dual import to_numpy
 from symse3.control.pullback import (
     PULLBACKS,
     WEIGHTINGS,

@@ -33,7 +33,8 @@ import casadi as ca
 import numpy as np
 
 from symse3 import se3, so3
-from symse3._dual import SYMBOLIC, check_numeric, dual
+from symse3._checks import SYMBOLIC, check_numeric
+from symse3._dual import dual
 
 __all__ = ["check_gains", "group_error", "transported_reference", "velocity_error",
            "error_function", "phi_gradient", "workspace_feedforward",

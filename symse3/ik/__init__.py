@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from symse3._dual import check_real
+from symse3._checks import check_real
 from symse3.casteljau import Curve, SampledCurve, sample_and_hold
 from symse3.ik._steps import (
     _GAINS,

@@ -36,7 +36,7 @@ from __future__ import annotations
 import numpy as np
 
 from symse3 import so3
-from symse3._dual import check_numeric
+from symse3._checks import check_numeric
 from symse3.metric._class import DEGENERACY_TOL as DEGENERACY_TOL  # re-exported
 from symse3.metric._class import Metric
 from symse3.metric._expr import SYMMETRY_TOL, structure_constants

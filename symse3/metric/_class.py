@@ -9,7 +9,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from symse3._dual import check_numeric, is_symbolic, spec
+from symse3._checks import check_numeric, is_symbolic, spec
 from symse3.metric import _geodesic
 from symse3.metric._expr import (
     _DUALS,

@@ -15,7 +15,7 @@ import casadi as ca
 import numpy as np
 
 from symse3 import se3, so3
-from symse3._dual import check_numeric, check_symbolic, is_symbolic
+from symse3._checks import check_numeric, check_symbolic, is_symbolic
 
 
 class GeodesicSolver:

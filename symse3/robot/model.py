@@ -18,8 +18,8 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from symse3._checks import all_finite, as_floats, first_nonfinite
-from symse3._dual import is_symbolic, to_numpy
+from symse3._checks import all_finite, as_floats, first_nonfinite, is_symbolic
+from symse3._dual import to_numpy
 from symse3.robot import algorithms as alg
 from symse3.robot import tree
 from symse3.robot.chain import Chain, chain_from_pin, frame_placement

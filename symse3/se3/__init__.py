@@ -31,7 +31,8 @@ import casadi as ca
 import numpy as np
 
 from symse3 import so3
-from symse3._dual import check_numeric, dual
+from symse3._checks import check_numeric
+from symse3._dual import dual
 from symse3._series import SERIES, blend, coefficients, horner
 from symse3.se3._jacobians import right_jacobian, right_jacobian_inv
 from symse3.se3._pin import from_pin, operator_from_pin, operator_to_pin, to_pin

@@ -11,7 +11,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from symse3._dual import check_numeric
+from symse3._checks import check_numeric
 
 __all__ = ["to_pin", "from_pin", "operator_to_pin", "operator_from_pin"]
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from symse3 import control, ik, limits
-from symse3._dual import check_real
+from symse3._checks import check_real
 from symse3.casteljau import Curve, SampledCurve
 from symse3.codegen import CFunction
 from symse3.limits import NO_PLANT_LIMITS, PlantLimits

@@ -51,7 +51,7 @@ import casadi as ca
 import numpy as np
 
 from symse3 import codegen, control, limits, so3
-from symse3._dual import check_real
+from symse3._checks import check_real
 from symse3.codegen import CFunction
 from symse3.limits import NO_PLANT_LIMITS, PlantLimits
 
