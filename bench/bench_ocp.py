@@ -358,6 +358,7 @@ def main():
     # cold: interval functions and NLP built from scratch, then one solve
     spline._problem.cache_clear()
     spline._interval.cache_clear()
+    spline._compiled_interval.cache_clear()
     cold, first = timed(solve_spline, *data[0], N=N)
     spline._problem.cache_clear()
     cold_nlp, _ = timed(solve_spline, *data[0], N=N)  # interval functions cached: NLP only

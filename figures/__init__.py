@@ -11,7 +11,10 @@ measured) into ``out`` and returns their paths, and declares what the report sho
 ``NUMBERS`` (``{key: (label, unit)}`` of its JSON numbers) and ``CLAIMS`` (a list of
 :class:`symse3.report.Claim`: the paper's statements it reproduces, each with the measured
 number that tests it and the criterion; these are the rows of the report's verdict table).
-``python -m symse3.figures`` and ``symse3 reproduce`` run them all, in name order. A module
+``python -m symse3.figures`` and ``symse3 reproduce`` run them all: two at a time on worker
+processes, except the modules that set ``ALONE`` (a string: why), which run one after the other
+with the machine to themselves once the others are done (those that time themselves, such as
+the speed study, and those that already use every core). A module
 that needs an optional package names its distribution in ``NEEDS`` (e.g. "example-robot-data"):
 without it, :func:`run` raises :class:`StepSkipped` and ``symse3 reproduce`` goes on without
 that step, saying why in the report's verdict. The package is the repository's top-level
@@ -33,6 +36,15 @@ EXTRAS = {"example-robot-data": "robots"}
 
 class StepSkipped(Exception):
     """A step that cannot run here (an optional package is missing); the message says why."""
+
+
+def runs_alone(name: str) -> bool:
+    """Whether step ``name`` must have the machine to itself (its module sets ``ALONE``).
+
+    >>> runs_alone("study_speed"), runs_alone("fig02_aligned")
+    (True, False)
+    """
+    return bool(getattr(importlib.import_module(f"{__name__}.{name}"), "ALONE", ""))
 
 
 def steps() -> list[str]:

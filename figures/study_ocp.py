@@ -19,6 +19,9 @@ from symse3.figures._style import equal_3d, save, triad
 from symse3.ocp import solve_spline, study
 from symse3.report import Claim
 
+#: why this step runs with the machine to itself (symse3.figures.runs_alone)
+ALONE = "its cases run on every core"
+
 CAPTION = """
 Not in the paper (it states the variational problem and Theorem 1 only). For random boundary
 conditions (rotations 0.05-3 rad, translations 0-2 m, boundary speeds from rest to fast, T = 1 s)

@@ -23,6 +23,9 @@ from symse3.figures._style import save
 from symse3.ocp import receding
 from symse3.report import Claim
 
+#: why this step runs with the machine to itself (symse3.figures.runs_alone)
+ALONE = "it times each re-solve against the control period"
+
 CAPTION = """
 Not in the paper. The end effector of the mobile manipulator (from rest at the configuration of
 Figure 6) chases a goal carried on a horizontal circle (radius 0.25 m, 0.2 m/s, orientation

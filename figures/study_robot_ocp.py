@@ -19,6 +19,9 @@ from symse3.figures._style import save
 from symse3.ocp import robot_study, study
 from symse3.report import Claim
 
+#: why this step runs with the machine to itself (symse3.figures.runs_alone)
+ALONE = "its tasks run on every core"
+
 CAPTION = """
 Not in the paper. On random reachable rest-to-rest tasks of the Puma 560 on its holonomic base
 (start and goal configurations within the joint limits, the goal pose the end effector of the

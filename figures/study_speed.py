@@ -19,6 +19,9 @@ from symse3.figures import _style
 from symse3.report import Claim
 from symse3.robot import mobile_manipulator
 
+#: why this step runs with the machine to itself (symse3.figures.runs_alone)
+ALONE = "its speed targets time our code against Pinocchio's"
+
 CAPTION = """
 The paper reports no timings. Ours: the comparison of bench/bench_se3.py and
 bench/bench_dynamics.py, shorter: per-evaluation times of the generated C, timed in a C loop over

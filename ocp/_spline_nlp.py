@@ -12,19 +12,21 @@ from __future__ import annotations
 
 import functools
 import time
+import warnings
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
+from symse3 import codegen, se3
 from symse3 import metric as _metric
-from symse3 import se3
 from symse3._threads import PerThread
 from symse3.ocp._spline_scheme import _C, _W, _hermite, _pose12, magnus6
 
 # tol: KKT error of the optimum; an "acceptable" stop (counted as converged) still needs 1e-9
 _IPOPT = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": 1e-11,
-          "ipopt.acceptable_tol": 1e-9, "ipopt.max_iter": 200, "calc_lam_p": False}
+          "ipopt.acceptable_tol": 1e-9, "ipopt.max_iter": 200, "calc_lam_p": False,
+          "calc_lam_x": False, "no_nlp_grad": True}   # exact derivatives are all given
 
 #: The local unknowns of an interval (6 each): chart coordinates of both nodes, twists and
 #: accelerations of both nodes, and the lifted Magnus step Omega.
@@ -73,6 +75,21 @@ def _interval(M_bytes: bytes) -> dict:
         "hess": ca.Function("ocp_interval_hess", [z, D, h, sigma, lam], [hess],
                             ["z", "D", "h", "sigma", "lam"], ["hess"]),
     }
+
+
+@functools.cache
+def _compiled_interval(M_bytes: bytes) -> dict:
+    """:func:`_interval`'s functions generated to C and loaded (one library per metric, 1 MB of
+    C; a quick build first, :func:`symse3.codegen.build`): the solve is three times faster than
+    in CasADi's virtual machine, which serves, with a warning, where there is no C compiler."""
+    functions = _interval(M_bytes)
+    try:
+        lib = codegen.build(list(functions.values()), "ocp_spline_interval", quick=True)
+    except codegen.CompilerNotFound:
+        warnings.warn("no C compiler: the spline problem runs in CasADi's virtual machine "
+                      "(slower)", RuntimeWarning, stacklevel=4)
+        return functions
+    return {key: lib[f.name()] for key, f in functions.items()}
 
 
 def _select(n_cols: int, cols) -> ca.DM:
@@ -140,8 +157,8 @@ def _problem(n_seg: int, N: int, M_bytes: bytes, options: tuple = ()) -> _Proble
     accelerations A (two copies, left and right, at interior waypoints so that C^2 continuity is
     a result of the optimisation, not an assumption) and the Magnus steps Omega_k. Objective,
     constraints and their exact first and second derivatives are sums of per-interval blocks:
-    one mapped SX function evaluates the blocks, sparse 0/1 matrices scatter them into the
-    global gradient, Jacobian and Lagrangian Hessian handed to IPOPT.
+    one mapped function (generated C) evaluates the blocks, sparse 0/1 matrices scatter them
+    into the global gradient, Jacobian and Lagrangian Hessian handed to IPOPT.
     """
     t0 = time.perf_counter()
     K = n_seg * N
@@ -180,7 +197,7 @@ def _problem(n_seg: int, N: int, M_bytes: bytes, options: tuple = ()) -> _Proble
     Z = ca.vertcat(xi_all[:, :-1], xi_all[:, 1:], X_all[:, :-1], A_start, X_all[:, 1:], A_end,
                    OM)
 
-    F = _interval(M_bytes)
+    F = _compiled_interval(M_bytes)
     cons, cost = F["val"].map(K)(Z, Ds, hs)
     grad, jac = F["grad"].map(K)(Z, Ds, hs), F["jac"].map(K)(Z, Ds, hs)
     hess = F["hess"].map(K)(Z, Ds, hs, lam_f, ca.reshape(lam_g, 12, K))

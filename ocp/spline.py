@@ -37,7 +37,7 @@ from symse3._checks import check_numeric
 
 # the discretisation and its NLP; the private names are re-exported for the stage form
 # (planner), trajectory, _stages, _robot_model, the bench and the tests
-from symse3.ocp._spline_nlp import _IPOPT, _assemble, _interval, _problem  # noqa: F401
+from symse3.ocp._spline_nlp import _IPOPT, _assemble, _compiled_interval, _interval, _problem  # noqa: F401
 from symse3.ocp._spline_scheme import _C, _W, _hermite, _pose12, magnus6  # noqa: F401
 
 __all__ = ["SplineResult", "SolveError", "solve_spline", "solve_spline_through",

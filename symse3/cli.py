@@ -19,7 +19,9 @@ when a step failed or a claim of the paper (or a consistency check) did not hold
 from __future__ import annotations
 
 import argparse
+import concurrent.futures as cf
 import json
+import multiprocessing
 import os
 import subprocess
 import sys
@@ -40,6 +42,13 @@ class UserError(Exception):
 def _one_line(text: str, limit: int = 400) -> str:
     line = " ".join(str(text).split())
     return line if len(line) <= limit else line[: limit - 3] + "..."
+
+
+def _positive(text: str) -> int:
+    """An argparse type: a positive integer."""
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return int(text)
 
 
 def _writable_folder(out: Path) -> None:
@@ -81,13 +90,11 @@ def _reproduce(args) -> int:
     _need_compiler("symse3 reproduce")  # the simulator and IK steps run generated C
     _writable_folder(out)
     conditions = report.RunConditions.now()
-    sections = []
     start = time.perf_counter()
-    bar = tqdm(names, unit="step", disable=args.quiet)
-    for name in bar:
-        bar.set_description(name)
-        sections.append(_step(name, out, args))
+    bar = tqdm(total=len(names), unit="step", disable=args.quiet)
+    done = _run_steps(names, out, args, bar)
     bar.close()
+    sections = [done[name] for name in names]
     total = time.perf_counter() - start
     written = report.write(sections, out, total, quick=args.quick,
                            conditions=conditions.ended())
@@ -133,14 +140,46 @@ def _record(sections, out: Path, conditions, total: float) -> Path:
     return path
 
 
-def _step(name: str, out: Path, args):
+def _run_steps(names: list[str], out: Path, args, bar) -> dict:
+    """The report section of each step, by name. The steps that may share the machine run
+    ``args.jobs`` at a time on worker processes; then those that must have it to themselves
+    (:func:`symse3.figures.runs_alone`: they time themselves or use every core) run here, one
+    after the other."""
+    from symse3 import figures, report
+
+    alone = [n for n in names if figures.runs_alone(n)]
+    shared = [n for n in names if n not in alone]
+    done = {}
+    if args.jobs > 1 and len(shared) > 1:
+        # spawned, not forked: a fork would copy this process's threads' locks
+        context = multiprocessing.get_context("spawn")
+        with cf.ProcessPoolExecutor(args.jobs, mp_context=context) as pool:
+            futures = {pool.submit(_step, n, out, args, True): n for n in shared}
+            bar.set_description(f"{len(shared)} steps, {args.jobs} at a time")
+            for future in cf.as_completed(futures):
+                name = futures[future]
+                try:
+                    done[name] = future.result()
+                except cf.process.BrokenProcessPool as err:   # a worker died (e.g. killed)
+                    done[name] = report.not_run(name, "failed", _one_line(
+                        f"{type(err).__name__}: {err}"))
+                bar.update()
+        shared = []
+    for name in shared + alone:
+        bar.set_description(name)
+        done[name] = _step(name, out, args)
+        bar.update()
+    return done
+
+
+def _step(name: str, out: Path, args, quiet: bool = False):
     """Run one step into its report section; a step that fails or is skipped becomes a section
     that says so (one line), and the run goes on."""
     from symse3 import figures, report
 
     t0 = time.perf_counter()
     try:
-        paths = figures.run(name, out, quick=args.quick, quiet=args.quiet)
+        paths = figures.run(name, out, quick=args.quick, quiet=args.quiet or quiet)
         return report.section_for(name, paths, time.perf_counter() - t0)
     except figures.StepSkipped as why:
         return report.not_run(name, "skipped", str(why))
@@ -327,6 +366,9 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--quick", action="store_true", help="smaller studies (for smoke tests)")
     r.add_argument("--quiet", action="store_true",
                    help="no progress bars and no summary (errors are still printed)")
+    r.add_argument("--jobs", type=_positive, default=min(2, os.cpu_count() or 1), metavar="N",
+                   help="steps run at a time (default: 2, or 1 on one core); the steps that "
+                        "time themselves or use every core always run alone")
     r.add_argument("--record", action="store_true",
                    help="also write the numbers into docs/data/reproduction.json (from a clone "
                         "of the repository, a full run in which every step is done: install the "

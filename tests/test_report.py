@@ -6,6 +6,7 @@ import subprocess
 from importlib import metadata
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from symse3 import cli, figures, report
@@ -177,7 +178,7 @@ def test_a_failing_step_does_not_lose_the_others(tmp_path, monkeypatch):
     monkeypatch.setattr(figures, "run", flaky)
     out = tmp_path / "r"
     code = cli.main(["reproduce", "--only", "fig02", "fig03", "fig04", "--quick", "--quiet",
-                     "--out", str(out)])
+                     "--jobs", "1", "--out", str(out)])   # in this process: the patch holds
     assert code == 1
     text = (out / "report.md").read_text()
     assert "| fig03_generic | FAILED | RuntimeError: boom second line |" in text
@@ -186,3 +187,25 @@ def test_a_failing_step_does_not_lose_the_others(tmp_path, monkeypatch):
     assert "## Figure 2" in text and (out / "fig02_aligned.png").is_file()
     assert "**FAIL (step failed)**" in text and "**skipped**" in text
     assert "FAILED" in (out / "report.html").read_text()
+
+
+def test_steps_run_two_at_a_time_and_the_report_keeps_their_order(tmp_path):
+    """On worker processes, the report is that of the steps run one by one: the same sections
+    in step order, with their numbers; the steps that time themselves are marked to run alone."""
+    names = ["fig02", "fig03", "fig06"]
+    out = {jobs: tmp_path / f"jobs{jobs}" for jobs in (1, 2)}
+    for jobs, folder in out.items():
+        assert cli.main(["reproduce", "--only", *names, "--quick", "--quiet", "--jobs",
+                         str(jobs), "--out", str(folder)]) == 0
+    reports = [(folder / "report.md").read_text() for folder in out.values()]
+    heads = [[line for line in text.splitlines() if line.startswith("## ")] for text in reports]
+    assert heads[0] == heads[1] and len(heads[0]) >= 3
+    for name in ("fig02_aligned", "fig03_generic", "fig06_initial"):
+        numbers = [json.loads((folder / f"{name}.json").read_text()) for folder in out.values()]
+        assert numbers[0].keys() == numbers[1].keys()
+        for key, value in numbers[0].items():
+            assert np.allclose(value, numbers[1][key], rtol=1e-9, atol=1e-12), key
+    assert figures.runs_alone("study_speed") and figures.runs_alone("study_receding")
+    assert not figures.runs_alone("fig02_aligned")
+    with pytest.raises(SystemExit):
+        cli.main(["reproduce", "--jobs", "0"])
