@@ -154,7 +154,9 @@ def _run_steps(names: list[str], out: Path, args, bar) -> dict:
         # spawned, not forked: a fork would copy this process's threads' locks
         context = multiprocessing.get_context("spawn")
         with cf.ProcessPoolExecutor(args.jobs, mp_context=context) as pool:
-            futures = {pool.submit(_step, n, out, args, True): n for n in shared}
+            # the studies (the long steps) first, so that the workers finish together
+            first = sorted(shared, key=lambda n: not n.startswith("study"))
+            futures = {pool.submit(_step, n, out, args, True): n for n in first}
             bar.set_description(f"{len(shared)} steps, {args.jobs} at a time")
             for future in cf.as_completed(futures):
                 name = futures[future]
