@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from symse3 import casteljau, control, se3, sim, so3
+from symse3 import casteljau, control, ik, se3, sim, so3
 from symse3.robot import mobile_manipulator
 
 Q_START = sim.PAPER_Q0
@@ -153,6 +153,38 @@ DISTURBANCES = {
 }
 
 
+@dataclass(frozen=True)
+class _WithJoints:
+    """A reference curve with the joint controller's IK reference (eq. 26) along it, sampled
+    every DT from Q_START: ``sim.simulate`` takes the joints from ``joints(t)`` instead of
+    running the same IK again for every run on the reference."""
+
+    curve: casteljau.Curve
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+
+    t0 = property(lambda self: self.curve.t0)
+    T = property(lambda self: self.curve.T)
+
+    def evaluate(self, t):
+        return self.curve.evaluate(t)
+
+    def twist(self, t):
+        return self.curve.twist(t)
+
+    def joints(self, t):
+        k = np.rint((np.asarray(t) - self.curve.t0) / DT).astype(int)
+        return self.q[k], self.dq[k], self.ddq[k]
+
+
+@functools.cache
+def _with_joints(key: str, compiled: bool) -> _WithJoints:
+    curve = reference(key)
+    res = ik.track(robot(), curve, Q_START, DT, compiled=compiled)
+    return _WithJoints(curve, res.q, res.dq, res.ddq)
+
+
 def run(reference_key: str, controller: str = WORKSPACE, *, initial_error=INITIAL_ERROR,
         gains: sim.Gains | None = None, disturbances: sim.Disturbances | None = None,
         weighting: str = "inertia_diagonal", quick: bool = False,
@@ -163,11 +195,14 @@ def run(reference_key: str, controller: str = WORKSPACE, *, initial_error=INITIA
     generated C or the virtual machine explicitly; ``limits``: ``limits``, ``limit_handling``,
     ``plant`` of ``sim.simulate`` (default: its defaults, limits on)."""
     curve = reference(reference_key)
+    compiled = not quick if compiled is None else compiled
+    if controller == "joint":    # the same IK reference for every run on this reference
+        curve = _with_joints(reference_key, compiled)
     return sim.simulate(
         robot(), curve, controller, q0=Q_START + np.asarray(initial_error), dt=DT,
         duration=QUICK_DURATION if quick else curve.T, gains=gains or sim.Gains(**TUNED),
         disturbances=disturbances, weighting=weighting, q_reference0=Q_START,
-        compiled=not quick if compiled is None else compiled, **limits)
+        compiled=compiled, **limits)
 
 
 #: key -> (label, simulate options): the limit cases of study_limits.
