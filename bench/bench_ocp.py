@@ -54,9 +54,10 @@ def timed(fn, *args, **kw):
 
 
 def reference_solvers():
-    """nlpsol on our NLP's (x, p) -> (f, g) with CasADi's automatic derivatives."""
+    """nlpsol on our NLP's (x, p) -> (f, g) with CasADi's automatic derivatives (of the
+    interval functions in SX: generated C has no derivatives)."""
     M = metric.double_geodesic().M.tobytes()
-    oracle = spline._problem(1, N, M, ()).solver.oracle()
+    oracle = spline._problem(1, N, M, (), False).solver.oracle()
     out = {}
     for name, extra in (("MX, CasADi derivatives", {}),
                         ("SX (expand), CasADi derivatives", {"expand": True})):

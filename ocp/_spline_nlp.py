@@ -149,8 +149,10 @@ class _Problem:
 
 
 @functools.cache
-def _problem(n_seg: int, N: int, M_bytes: bytes, options: tuple = ()) -> _Problem:
-    """The NLP for ``n_seg`` segments of N intervals each, built once and cached.
+def _problem(n_seg: int, N: int, M_bytes: bytes, options: tuple = (),
+             compiled: bool = True) -> _Problem:
+    """The NLP for ``n_seg`` segments of N intervals each, built once and cached (its interval
+    functions generated C, or, not ``compiled``, SX in CasADi's virtual machine).
 
     Parameters p = (X0, Xf, h_k for each interval, D_k for each interval). Variables w: the chart
     coordinates xi of the nodes that are not waypoints, the twists of the interior nodes, the
@@ -197,7 +199,7 @@ def _problem(n_seg: int, N: int, M_bytes: bytes, options: tuple = ()) -> _Proble
     Z = ca.vertcat(xi_all[:, :-1], xi_all[:, 1:], X_all[:, :-1], A_start, X_all[:, 1:], A_end,
                    OM)
 
-    F = _compiled_interval(M_bytes)
+    F = _compiled_interval(M_bytes) if compiled else _interval(M_bytes)
     cons, cost = F["val"].map(K)(Z, Ds, hs)
     grad, jac = F["grad"].map(K)(Z, Ds, hs), F["jac"].map(K)(Z, Ds, hs)
     hess = F["hess"].map(K)(Z, Ds, hs, lam_f, ca.reshape(lam_g, 12, K))

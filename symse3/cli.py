@@ -279,7 +279,10 @@ _REPRODUCE_HELP = """\
 Reproduce the paper: run every figure and study step (Figures 2-10, the De Casteljau vs optimum
 study, the controller study) and write the report, report.md and report.html, with every
 figure (PNG + PDF), the study tables (CSV) and the key numbers into the output folder.
-A progress bar runs across the steps; the whole run takes several minutes on 2 cores.
+The steps run two at a time on worker processes (--jobs), then those that time themselves
+or use every core (the speed and receding-horizon studies, the two OCP studies) one by one.
+A progress bar runs across the steps; the whole run takes about 3 minutes on 2 cores the
+first time (gcc compiles the generated C once), about 1.5 minutes after that.
 A step that fails does not stop the others: the report names it with its error, and the exit
 code is 1 (also when a claim of the paper does not hold; speed targets do not count).
 Needs a C compiler (cc, gcc or clang; or set CC): the IK and simulator steps run generated C."""
