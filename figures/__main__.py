@@ -4,4 +4,5 @@ import sys
 
 from symse3.cli import main
 
-sys.exit(main(["reproduce", *sys.argv[1:]]))
+if __name__ == "__main__":   # the usual guard of a module that is run as a script
+    sys.exit(main(["reproduce", *sys.argv[1:]]))

@@ -3,6 +3,7 @@
 import csv
 import json
 import subprocess
+import sys
 from importlib import metadata
 from pathlib import Path
 
@@ -209,3 +210,15 @@ def test_steps_run_two_at_a_time_and_the_report_keeps_their_order(tmp_path):
     assert not figures.runs_alone("fig02_aligned")
     with pytest.raises(SystemExit):
         cli.main(["reproduce", "--jobs", "0"])
+
+
+def test_python_m_figures_runs_the_steps_once(tmp_path):
+    """``python -m symse3.figures``, with its steps on worker processes, runs each step once
+    and exits 0."""
+    out = tmp_path / "r"
+    proc = subprocess.run([sys.executable, "-m", "symse3.figures", "--only", "fig02", "fig06",
+                           "--quick", "--quiet", "--out", str(out)], capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in out.glob("*.json")) == ["fig02_aligned.json",
+                                                         "fig06_initial.json"]
