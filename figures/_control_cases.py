@@ -180,6 +180,7 @@ class _WithJoints:
 
 @functools.cache
 def _with_joints(key: str, compiled: bool) -> _WithJoints:
+    """Reference ``key`` with its IK reference (generated C or the virtual machine)."""
     curve = reference(key)
     res = ik.track(robot(), curve, Q_START, DT, compiled=compiled)
     return _WithJoints(curve, res.q, res.dq, res.ddq)

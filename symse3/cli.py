@@ -151,20 +151,13 @@ def _run_steps(names: list[str], out: Path, args, bar) -> dict:
     shared = [n for n in names if n not in alone]
     done = {}
     if args.jobs > 1 and len(shared) > 1:
-        # spawned, not forked: a fork would copy this process's threads' locks
-        context = multiprocessing.get_context("spawn")
-        with cf.ProcessPoolExecutor(args.jobs, mp_context=context) as pool:
-            # the studies (the long steps) first, so that the workers finish together
-            first = sorted(shared, key=lambda n: not n.startswith("study"))
-            futures = {pool.submit(_step, n, out, args, True): n for n in first}
-            bar.set_description(f"{len(shared)} steps, {args.jobs} at a time")
-            for future in cf.as_completed(futures):
-                name = futures[future]
-                try:
-                    done[name] = future.result()
-                except cf.process.BrokenProcessPool as err:   # a worker died (e.g. killed)
-                    done[name] = report.not_run(name, "failed", _one_line(
-                        f"{type(err).__name__}: {err}"))
+        bar.set_description(f"{len(shared)} steps, {args.jobs} at a time")
+        # the studies (the long steps) first, so that the workers finish together
+        lost = _on_workers(sorted(shared, key=lambda n: not n.startswith("study")), out, args,
+                           args.jobs, done, bar)
+        for name in lost:   # a worker died (a crash, a kill): each again on its own worker
+            for why in _on_workers([name], out, args, 1, done, bar).values():
+                done[name] = report.not_run(name, "failed", _one_line(why))
                 bar.update()
         shared = []
     for name in shared + alone:
@@ -172,6 +165,22 @@ def _run_steps(names: list[str], out: Path, args, bar) -> dict:
         done[name] = _step(name, out, args)
         bar.update()
     return done
+
+
+def _on_workers(names: list[str], out: Path, args, jobs: int, done: dict, bar) -> dict:
+    """Run the steps on ``jobs`` spawned worker processes (a fork would copy this process's
+    threads' locks) into ``done``; returns the steps lost to a worker that died, with why."""
+    lost = {}
+    context = multiprocessing.get_context("spawn")
+    with cf.ProcessPoolExecutor(jobs, mp_context=context) as pool:
+        futures = {pool.submit(_step, n, out, args, True): n for n in names}
+        for future in cf.as_completed(futures):
+            try:
+                done[futures[future]] = future.result()
+                bar.update()
+            except cf.BrokenExecutor as err:
+                lost[futures[future]] = f"{type(err).__name__}: {err}"
+    return lost
 
 
 def _step(name: str, out: Path, args, quiet: bool = False):
