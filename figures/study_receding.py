@@ -18,7 +18,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from symse3 import metric
+from symse3 import codegen, metric
 from symse3.figures._style import save
 from symse3.ocp import receding
 from symse3.report import Claim
@@ -158,7 +158,8 @@ def _figure(results, out: Path) -> list[Path]:
 
 
 def make(out: Path, quick: bool = False) -> list[Path]:
-    results = runs(quick)
+    with codegen.optimised():    # the re-solves are timed: no quick (-O0) first build
+        results = runs(quick)
     numbers = {f"{STEM}: {k}": v for k, v in _numbers(results).items()}
     (out / "study_receding.json").write_text(json.dumps(numbers, indent=1))
     table = out / "study_receding.csv"

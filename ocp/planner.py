@@ -27,7 +27,7 @@ import time
 import casadi as ca
 import numpy as np
 
-from symse3 import se3
+from symse3 import codegen, se3
 from symse3._checks import check_numeric, check_real
 from symse3.ocp import _stages, riccati, spline
 from symse3.ocp.spline import SplineResult
@@ -145,8 +145,23 @@ def _functions(N: int, M_bytes: bytes) -> dict:
                     [*names, "F_old", *riccati.FACTORS], steps),
         ca.Function(f"spline_evaluate_{N}", [X, U, P, pt], [cost, infeasibility],
                     ["X", "U", "P", "pt"], ["cost", "infeasibility"])]
-    return dict(zip(("newton", "chord", "evaluate"),
-                    riccati.compiled(functions, f"spline_planner_{N}"), strict=True))
+    return _compiled(functions, f"spline_planner_{N}")
+
+
+def _compiled(functions: list[ca.Function], name: str) -> dict:
+    """The functions as a quick build (seconds of gcc at -O0 for a new N instead of tens of
+    seconds, the optimised build left to a background process: :func:`symse3.codegen.build`),
+    called with numpy arrays; ``"quick"``: the library, to upgrade from once its optimised build
+    has landed (None when it is optimised already, or without a C compiler: the VM)."""
+    try:
+        lib = codegen.build(functions, name, quick=True)
+    except codegen.CompilerNotFound:
+        calls, lib = riccati.compiled(functions, name), None
+    else:
+        calls = [codegen.CFunction(lib.library, f) for f in functions]
+    quick = lib if lib is not None and lib.optimised is not None else None
+    return {**dict(zip(("newton", "chord", "evaluate"), calls, strict=True)), "quick": quick,
+            "functions": functions}
 
 
 def _slow_contraction(size: float, last: float, tol: float) -> bool:
@@ -202,7 +217,9 @@ class Planner:
 
     A Planner holds its warm start: give each thread (each control loop) its own; calls on one
     Planner from several threads are serialised. The generated code is built on construction
-    (once per N and metric, cached on disk).
+    (once per N and metric, cached on disk). A new N is compiled quickly (-O0: seconds, its
+    calls about 3.5 times slower) and optimised by a background process; the Planner moves to
+    the optimised library by itself as soon as it lands (within a minute on 2 cores).
 
     Parameters
     ----------
@@ -242,6 +259,7 @@ class Planner:
         lib = _functions(self.N, np.ascontiguousarray(self.metric.M, dtype=float).tobytes())
         self.build_time = time.perf_counter() - t0
         self._newton, self._chord, self._evaluate = lib["newton"], lib["chord"], lib["evaluate"]
+        self._quick, self._functions = lib["quick"], lib["functions"]
         self._state = None       # charts, nodes, multipliers, factorisation of the last call
         self._lock = threading.Lock()
 
@@ -264,7 +282,16 @@ class Planner:
         if T <= 0:
             raise ValueError(f"T: expected a positive duration, got {T}")
         with self._lock:
+            self._upgrade()
             return self._solve(g0, X0, gf, Xf, T)
+
+    def _upgrade(self) -> None:
+        """After a quick first build: the optimised library, once its background compile has
+        landed (the same functions, so the warm start and the factorisation carry over)."""
+        if self._quick is not None and (lib := self._quick.upgraded()) is not None:
+            self._newton, self._chord, self._evaluate = (
+                codegen.CFunction(lib.library, f) for f in self._functions)
+            self._quick = None
 
     # -- the iteration ---------------------------------------------------------------------
 

@@ -239,11 +239,15 @@ def test_quick_build_serves_now_and_leaves_the_optimised_one_to_the_background(
     values), the optimised library compiled by a background process; the next quick build
     loads that one without compiling anything."""
     monkeypatch.setattr(codegen, "QUICK_SOURCE", 0)
+    with codegen.optimised():           # for timed code: no quick build
+        assert codegen.build([so3.exp.function()], "timed", quick=True).optimised is None
+    assert len(list(fresh_cache.glob("timed-*"))) == 1
     f = se3.exp.function()
     x = ca.DM([0.3, -2.0, 1.1, 0.5, 0.2, -0.7])
     quick = codegen.build([f], "tiered", quick=True)
     assert np.max(np.abs(quick[f.name()](x).full() - f(x).full())) < 1e-14
     assert len(list(fresh_cache.glob("tiered-*"))) == 2   # the quick entry and the optimised one
+    assert quick.optimised is not None and quick.optimised != quick.library
 
     def libraries():
         return list(fresh_cache.glob("tiered-*/tiered-*.so"))
@@ -253,9 +257,13 @@ def test_quick_build_serves_now_and_leaves_the_optimised_one_to_the_background(
         assert time.monotonic() < deadline, "the background compile did not finish"
         time.sleep(0.2)
     monkeypatch.setattr(codegen, "_compile", lambda *args: pytest.fail("compiled again"))
+    upgraded = quick.upgraded()       # this process moves to the optimised library
+    assert upgraded.library == quick.optimised and upgraded.c_file.is_file()
+    assert np.max(np.abs(upgraded[f.name()](x).full() - f(x).full())) < 1e-14
     again = codegen.build([f], "tiered", quick=True)
-    assert again.library != quick.library
+    assert again.library != quick.library and again.library == upgraded.library
     assert again.library == codegen.build([f], "tiered").library   # the optimised one
+    assert again.optimised is None and again.upgraded() is None
     assert np.max(np.abs(again[f.name()](x).full() - f(x).full())) < 1e-14
 
 

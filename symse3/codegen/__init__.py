@@ -29,6 +29,7 @@ its flags: :mod:`symse3.codegen.compiler`.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import subprocess
@@ -58,7 +59,8 @@ from symse3.codegen.compiler import (
     native_target,
 )
 
-__all__ = ["build", "batch", "generate", "CompiledLibrary", "CFunction", "BatchFunction",
+__all__ = ["build", "batch", "generate", "optimised", "CompiledLibrary", "CFunction",
+           "BatchFunction",
            "CompilerNotFound", "CompileError", "LoadError", "CacheWarning", "cache_dir",
            "find_compiler", "compile_flags", "native_target", "CFLAGS", "NATIVE",
            "NO_INTERPOSITION", "LARGE_SOURCE", "LARGE_OPT", "QUICK_SOURCE", "QUICK_OPT"]
@@ -80,6 +82,19 @@ class CompiledLibrary:
     header: Path
     library: Path
     functions: dict[str, ca.Function] = field(default_factory=dict)
+    #: for a quick build (``build(quick=True)``), the optimised library being compiled
+    optimised: Path | None = None
+
+    def upgraded(self) -> CompiledLibrary | None:
+        """For a quick build whose optimised library has landed in the cache since: that
+        library, loaded (the same functions); else None. Cheap enough to ask before every
+        call of a long-lived object (one file test)."""
+        if self.optimised is None or not self.optimised.exists():
+            return None
+        loaded = _load(list(self.functions.values()), self.optimised)
+        folder = self.optimised.parent
+        return CompiledLibrary(self.name, folder / self.c_file.name, folder / self.header.name,
+                               self.optimised, loaded)
 
     def __getitem__(self, key: str) -> ca.Function:
         return self.functions[key]
@@ -201,10 +216,11 @@ def build(functions, name: str, directory=None, native: bool = True,
     root = None if directory is not None else cache_dir()
     out, library = _place(name, files, cc, flags, directory, root)
     sources = {out / file: data for file, data in files.items()}
+    optimised = None
     if (quick and os.environ.get("SYMSE3_QUICK", "1") != "0" and root is not None
             and size > QUICK_SOURCE and not library.exists()
             and _optimise_later(cc, flags, sources, library)):
-        flags = compile_flags(cc, native, size, quick=True)
+        flags, optimised = compile_flags(cc, native, size, quick=True), library
         out, library = _place(name, files, cc, flags, None, root)
         sources = {out / file: data for file, data in files.items()}
     if root is not None:
@@ -215,12 +231,27 @@ def build(functions, name: str, directory=None, native: bool = True,
             with _cache.entry(out):
                 _write_sources(sources, warn=root is not None)
                 loaded = _load_healed(functions, cc, flags, c_file, library)
-            return CompiledLibrary(name, c_file, header, library, loaded)
+            return CompiledLibrary(name, c_file, header, library, loaded, optimised)
         except (CompileError, OSError):
             if attempt or c_file.exists():
                 raise
             # the folder was deleted while the compiler ran ("delete the cache at any time"):
             # build once more
+
+
+@contextlib.contextmanager
+def optimised():
+    """Within: :func:`build` compiles optimised libraries even when asked for a quick build
+    (``SYMSE3_QUICK=0`` for the duration), for code that is about to be timed."""
+    before = os.environ.get("SYMSE3_QUICK")
+    os.environ["SYMSE3_QUICK"] = "0"
+    try:
+        yield
+    finally:
+        if before is None:
+            del os.environ["SYMSE3_QUICK"]
+        else:
+            os.environ["SYMSE3_QUICK"] = before
 
 
 def _place(name: str, files: dict[str, bytes], cc: str, flags: list[str], directory, root):
