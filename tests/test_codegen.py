@@ -257,6 +257,10 @@ def test_quick_build_serves_now_and_leaves_the_optimised_one_to_the_background(
         assert time.monotonic() < deadline, "the background compile did not finish"
         time.sleep(0.2)
     monkeypatch.setattr(codegen, "_compile", lambda *args: pytest.fail("compiled again"))
+    good = quick.optimised.read_bytes()
+    quick.optimised.write_bytes(good[:1000])          # damaged: the quick build goes on serving
+    assert quick.upgraded() is None
+    quick.optimised.write_bytes(good)
     upgraded = quick.upgraded()       # this process moves to the optimised library
     assert upgraded.library == quick.optimised and upgraded.c_file.is_file()
     assert np.max(np.abs(upgraded[f.name()](x).full() - f(x).full())) < 1e-14

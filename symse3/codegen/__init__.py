@@ -87,11 +87,16 @@ class CompiledLibrary:
 
     def upgraded(self) -> CompiledLibrary | None:
         """For a quick build whose optimised library has landed in the cache since: that
-        library, loaded (the same functions); else None. Cheap enough to ask before every
-        call of a long-lived object (one file test)."""
-        if self.optimised is None or not self.optimised.exists():
+        library, loaded (the same functions); else None, also when it is damaged or does not
+        load (the quick one goes on serving; the next build repairs it). Cheap enough to ask
+        before every call of a long-lived object (one file test)."""
+        if (self.optimised is None or not self.optimised.exists()
+                or _cache.damage(self.optimised) is not None):
             return None
-        loaded = _load(list(self.functions.values()), self.optimised)
+        try:
+            loaded = _load(list(self.functions.values()), self.optimised)
+        except RuntimeError:
+            return None
         folder = self.optimised.parent
         return CompiledLibrary(self.name, folder / self.c_file.name, folder / self.header.name,
                                self.optimised, loaded)
