@@ -288,9 +288,13 @@ class Planner:
     def _upgrade(self) -> None:
         """After a quick first build: the optimised library, once its background compile has
         landed (the same functions, so the warm start and the factorisation carry over)."""
-        if self._quick is not None and (lib := self._quick.upgraded()) is not None:
+        if self._quick is None:
+            return
+        lib = self._quick.upgraded()
+        if lib is not None:
             self._newton, self._chord, self._evaluate = (
                 codegen.CFunction(lib.library, f) for f in self._functions)
+        if lib is not None or self._quick.optimised is None:   # moved, or never will
             self._quick = None
 
     # -- the iteration ---------------------------------------------------------------------

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing
 import os
 import stat
@@ -257,9 +258,9 @@ def test_quick_build_serves_now_and_leaves_the_optimised_one_to_the_background(
         assert time.monotonic() < deadline, "the background compile did not finish"
         time.sleep(0.2)
     monkeypatch.setattr(codegen, "_compile", lambda *args: pytest.fail("compiled again"))
-    good = quick.optimised.read_bytes()
+    good, damaged = quick.optimised.read_bytes(), dataclasses.replace(quick)
     quick.optimised.write_bytes(good[:1000])          # damaged: the quick build goes on serving
-    assert quick.upgraded() is None
+    assert damaged.upgraded() is None and damaged.optimised is None   # and is not asked again
     quick.optimised.write_bytes(good)
     upgraded = quick.upgraded()       # this process moves to the optimised library
     assert upgraded.library == quick.optimised and upgraded.c_file.is_file()

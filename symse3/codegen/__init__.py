@@ -87,19 +87,23 @@ class CompiledLibrary:
 
     def upgraded(self) -> CompiledLibrary | None:
         """For a quick build whose optimised library has landed in the cache since: that
-        library, loaded (the same functions); else None, also when it is damaged or does not
-        load (the quick one goes on serving; the next build repairs it). Cheap enough to ask
-        before every call of a long-lived object (one file test)."""
-        if (self.optimised is None or not self.optimised.exists()
-                or _cache.damage(self.optimised) is not None):
+        library, loaded (the same functions); else None. Cheap enough to ask before every
+        call of a long-lived object (one file test). A landed library that is damaged or does
+        not load is not taken, and not asked for again: the quick one goes on serving (the
+        next build repairs the cache)."""
+        if self.optimised is None or not self.optimised.exists():
             return None
-        try:
-            loaded = _load(list(self.functions.values()), self.optimised)
-        except RuntimeError:
-            return None
-        folder = self.optimised.parent
-        return CompiledLibrary(self.name, folder / self.c_file.name, folder / self.header.name,
-                               self.optimised, loaded)
+        if _cache.damage(self.optimised) is None:
+            try:
+                loaded = _load(list(self.functions.values()), self.optimised)
+            except RuntimeError:
+                pass
+            else:
+                folder = self.optimised.parent
+                return CompiledLibrary(self.name, folder / self.c_file.name,
+                                       folder / self.header.name, self.optimised, loaded)
+        self.optimised = None
+        return None
 
     def __getitem__(self, key: str) -> ca.Function:
         return self.functions[key]
