@@ -294,7 +294,7 @@ class Planner:
         if lib is not None:
             self._newton, self._chord, self._evaluate = (
                 codegen.CFunction(lib.library, f) for f in self._functions)
-        if lib is not None or self._quick.optimised is None:   # moved, or never will
+        if self._quick.optimised is None:   # it landed: moved, or (damaged) never will
             self._quick = None
 
     # -- the iteration ---------------------------------------------------------------------

@@ -262,8 +262,10 @@ def test_quick_build_serves_now_and_leaves_the_optimised_one_to_the_background(
     quick.optimised.write_bytes(good[:1000])          # damaged: the quick build goes on serving
     assert damaged.upgraded() is None and damaged.optimised is None   # and is not asked again
     quick.optimised.write_bytes(good)
+    target = quick.optimised
     upgraded = quick.upgraded()       # this process moves to the optimised library
-    assert upgraded.library == quick.optimised and upgraded.c_file.is_file()
+    assert upgraded.library == target and upgraded.c_file.is_file()
+    assert quick.optimised is None and quick.upgraded() is None     # asked once
     assert np.max(np.abs(upgraded[f.name()](x).full() - f(x).full())) < 1e-14
     again = codegen.build([f], "tiered", quick=True)
     assert again.library != quick.library and again.library == upgraded.library

@@ -93,17 +93,16 @@ class CompiledLibrary:
         next build repairs the cache)."""
         if self.optimised is None or not self.optimised.exists():
             return None
-        if _cache.damage(self.optimised) is None:
-            try:
-                loaded = _load(list(self.functions.values()), self.optimised)
-            except RuntimeError:
-                pass
-            else:
-                folder = self.optimised.parent
-                return CompiledLibrary(self.name, folder / self.c_file.name,
-                                       folder / self.header.name, self.optimised, loaded)
-        self.optimised = None
-        return None
+        library, self.optimised = self.optimised, None    # asked once it has landed
+        if _cache.damage(library) is not None:
+            return None
+        try:
+            loaded = _load(list(self.functions.values()), library)
+        except RuntimeError:
+            return None
+        folder = library.parent
+        return CompiledLibrary(self.name, folder / self.c_file.name, folder / self.header.name,
+                               library, loaded)
 
     def __getitem__(self, key: str) -> ca.Function:
         return self.functions[key]
