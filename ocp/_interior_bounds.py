@@ -81,6 +81,13 @@ def _total(parts) -> ca.MX:
     return sum((ca.sum1(ca.sum2(p)) for p in parts if p.numel()), ca.MX(0))
 
 
+def _probe(parts) -> ca.MX:
+    """A number that is finite if and only if every entry of ``parts`` is (their sum: CasADi
+    folds ``0 * x`` and ``x - x`` to 0 when the graph is built, so no product with zero can
+    carry a NaN; the step sizes, whose ``fmin`` would skip one, are among the parts)."""
+    return _total([p for p in parts if p.numel()])
+
+
 def _largest(parts) -> ca.MX:
     """The largest entry of the matrices ``parts`` (zero for none)."""
     return ca.mmax(ca.vertcat(*[ca.vec(p) for p in parts if p.numel()], ca.MX(0)))

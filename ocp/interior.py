@@ -40,7 +40,7 @@ import casadi as ca
 import numpy as np
 
 from symse3 import codegen
-from symse3.ocp import _kernels, _stages, riccati
+from symse3.ocp import _cold_start, _kernels, _stages, riccati
 from symse3.ocp._interior_bounds import (
     _DUALS,
     _bounds,
@@ -49,6 +49,7 @@ from symse3.ocp._interior_bounds import (
     _mean,
     _moved,
     _pack_bounds,
+    _probe,
     _pack_duals,
     _recentred,
     _split,
@@ -90,9 +91,10 @@ class InteriorPoint:
             iteration = _kernels.build(lambda compiled: _iteration(
                 model(True) if compiled and callable(model) else sketch, n_eq, self.sb,
                 self.tb), f"{name}_ip")
-        iteration, residuals = iteration
+        iteration, residuals, direction, merit = iteration
         self._iterate, self._iterate_dm = _kernels.numpy_function(iteration), iteration.call
         self._residuals_dm = residuals.call
+        self._direction_dm, self._merit_dm = direction.call, merit.call
 
     # -- duals ------------------------------------------------------------------------------
 
@@ -201,6 +203,21 @@ class InteriorPoint:
                 "converged": converged, "iterations": it, "cost": cost, "residuals": res,
                 "mu": mu, "finite": finite}
 
+    def solve_cold(self, X, U, P, pt, lo_s, hi_s, lo_t, hi_t, tol: float = 1e-9,
+                   max_iter: int = 300, mu0: float = 1e-1, log: list | None = None,
+                   tol_dual: float = 1e-7, tol_complementarity: float = 1e-11) -> dict:
+        """As :meth:`solve` from a guess far from the optimum, without duals: IPOPT's monotone
+        barrier and filter line search on the stage structure (:mod:`symse3.ocp._cold_start`).
+        Returns the dict of :meth:`solve` (``converged`` False when the line search finds no
+        acceptable step: the caller falls back to IPOPT)."""
+        X, U, packed = _cold_start.start(self, X, U, P, pt, lo_s, hi_s, lo_t, hi_t, mu0)
+        out = _cold_start.solve(self, X, U, P, pt, packed, tol=tol, tol_dual=tol_dual,
+                                tol_complementarity=tol_complementarity, max_iter=max_iter,
+                                mu0=mu0, log=log)
+        out["duals"] = _unpack_duals(out.pop("lam"), out.pop("nu"), out.pop("Ds"),
+                                     np.ravel(out.pop("Dt")), self.m_s, self.m_t)
+        return out
+
     def _regularised(self, point, fixed, start: int, mu_min: float):
         """The iteration at ``point`` with the smallest regularisation of :data:`_DELTAS`, from
         index ``start - 1`` on (the last one that worked, tried smaller first), whose
@@ -272,8 +289,8 @@ def _iteration(model: _stages.Model, n_eq: int, sb, tb) -> tuple[ca.Function, ca
 
     ``residuals`` (primal, dual, complementarity, mean complementarity), ``cost``, and the rows
     ``cs``, ``ct`` at the given point; the point after the step, the centring target ``mu`` of
-    the step, ``finite`` (0, or NaN when the factorisation failed: raise delta) and
-    ``point_finite`` (0, or NaN when the given point is not finite numbers)."""
+    the step, ``finite`` (a finite number unless the factorisation failed: raise delta) and
+    ``point_finite`` (finite unless the given point is not finite numbers), see ``_probe``."""
     L = model.layout
     N, nx, nxu = L.N, L.nx, L.nxu
     m_s, m_t = L.ng + len(sb), L.nt - n_eq + len(tb)
@@ -302,14 +319,21 @@ def _iteration(model: _stages.Model, n_eq: int, sb, tb) -> tuple[ca.Function, ca
     base = [d(S["l_xu"]), d(S["f_xu"]), d(S["f"]) - X[:, 1:], d(T["l_x"]), cN_x[:n_eq, :],
             cN[:n_eq]]
     residuals = _residuals(L, groups, base, Js, Jt, lam, nu, zs, zt, free, sp)
-    step, target, finite = _mehrotra(L, n_eq, groups, base, H, HN, Js, Jt, free, rho, delta,
-                                     mu_min, residuals[3], sp)
+    first, again = _step_functions(L, n_eq, m_s, m_t, *sp)
+    step, target, finite = _mehrotra(groups, base, H, HN, Js, Jt, free, rho, delta, mu_min,
+                                     residuals[3], first, again)
     ap, dx, du, lam_n, nu_n, new = step
     cost = ca.sum2(d(S["l"])) + d(T["l"])
-    point_finite = 0 * _total([X, U, lam, nu, Ds, Dt])
+    point_finite = _probe([X, U, lam, nu, Ds, Dt])
     names_in = ["X", "U", "P", "pt", "lam", "nu", "Ds", "Dt", "Bs", "Bt", "free", "rho", "delta",
                 "mu_min"]
     inputs = [X, U, P, pt, lam, nu, Ds, Dt, Bs, Bt, free, rho, delta, mu_min]
+    cold = _cold_start.functions(
+        {"layout": L, "model": model, "groups": groups, "base": base, "H": H, "HN": HN,
+         "Js": Js, "Jt": Jt, "free": free, "rho": rho, "delta": delta, "mu": mu_min,
+         "residuals": residuals, "cost": cost, "inputs": inputs, "names": names_in, "sb": sb,
+         "tb": tb, "n_eq": n_eq, "m_s": m_s, "m_t": m_t, "Ds": Ds, "Dt": Dt, "Bs": Bs,
+         "Bt": Bt}, first)
     return (ca.Function(
         f"ip_iteration_{nx}_{L.nu}_{N}", inputs,
         [residuals, cost, cs, ct, X + ap * dx, U + ap * du, lam + ap * (lam_n - lam),
@@ -317,7 +341,7 @@ def _iteration(model: _stages.Model, n_eq: int, sb, tb) -> tuple[ca.Function, ca
         names_in, list(_OUTPUTS)),
         # the same graph for its first outputs only: what they do not need is not evaluated
         ca.Function(f"ip_residuals_{nx}_{L.nu}_{N}", inputs, [residuals, cost, point_finite],
-                    names_in, ["residuals", "cost", "point_finite"]))
+                    names_in, ["residuals", "cost", "point_finite"]), *cold)
 
 
 def _residuals(L, groups, base, Js, Jt, lam, nu, zs, zt, free, sp) -> ca.MX:
@@ -339,11 +363,10 @@ def _residuals(L, groups, base, Js, Jt, lam, nu, zs, zt, free, sp) -> ca.MX:
     return ca.vertcat(primal, dual, comp, _mean(groups))
 
 
-def _mehrotra(L, n_eq, groups, base, H, HN, Js, Jt, free, rho, delta, mu_min, mu, sp):
+def _mehrotra(groups, base, H, HN, Js, Jt, free, rho, delta, mu_min, mu, first, again):
     """Mehrotra's predictor (one factorisation, mu = 0) and corrector (a re-solve with the
     target ``sigma mu - ds_aff dz_aff``), cut by the fraction-to-boundary rule: ((alpha_primal,
     dx, du, lam, nu, the new (s, z) of each group), the target, ``finite``)."""
-    first, again = _step_functions(L, n_eq, groups[0].c.size1(), groups[1].c.size1(), *sp)
     zero = ca.MX(0)
     aff = first(H, *base[:3], HN, *base[3:], Js, groups[0].sigma(), groups[0].gamma(zero, zero),
                 Jt, groups[1].sigma(), groups[1].gamma(zero, zero), free, rho, delta)
@@ -359,7 +382,7 @@ def _mehrotra(L, n_eq, groups, base, H, HN, Js, Jt, free, rho, delta, mu_min, mu
     ap, ad = _step_sizes(groups, steps, _TAU)
     new = [ca.vertcat(*v) for v in _moved(groups, steps, ap, ad)]
     dx, du, lam_n, nu_n = corr[:4]
-    finite = 0 * (_total([dx, du, lam_n, nu_n, *aff[:4]]) + ap + ad)
+    finite = _probe([dx, du, lam_n, nu_n, *aff[:4], ap, ad])
     return (ap, dx, du, lam_n, nu_n, new), target, finite
 
 

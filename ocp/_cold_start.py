@@ -1,0 +1,283 @@
+"""The interior point of :mod:`symse3.ocp.interior` from a cold start: IPOPT's algorithm (Wachter
+and Biegler 2006) on the stage structure, a monotone barrier globalised by a filter line search.
+
+Mehrotra's predictor-corrector of the warm re-solves has no globalisation. From a guess far from
+the optimum each iteration here is instead
+
+* the Newton step of the barrier problem for a fixed mu (one Riccati factorisation, with
+  ``gamma`` at mu; the Hessian regularised by delta until it succeeds, the inertia correction),
+  cut by the fraction-to-boundary rule ``tau = max(0.99, 1 - mu)``, the bound duals by their
+  own step size;
+* a backtracking line search with IPOPT's filter on ``theta`` (the l1 norm of the gaps, the
+  terminal equalities and the slack equations) and the barrier objective
+  ``phi = l - mu sum log s``: Armijo's condition on phi when theta is small and the step a
+  descent direction of phi, else a sufficient decrease of theta or of phi (the filter then
+  remembers the point);
+* mu falls (``mu <- max(mu_min, min(0.2 mu, mu^1.5))``) once the barrier problem's error is
+  below ``10 mu``, and the filter starts again; bound duals stay within
+  ``[mu / (k s), k mu / s]`` (k = 1e10).
+
+As IPOPT: bounded state components start pushed inside their bounds, the bound duals at 1, the
+slacks at the distance to the bounds (at least 1e-2), mu at 0.1. A step that no step size makes
+acceptable (IPOPT would start its restoration phase) ends the call unconverged: the caller falls
+back to IPOPT. The terminal equalities' augmented term (:mod:`symse3.ocp.riccati`) is
+``rho = 1e6`` here (measured on the 50 study tasks: 1e2 let the Riccati recursion fail along
+the constrained directions far from the optimum, where the Hessian is indefinite).
+
+Each iteration is two casadi.Functions on the stage kernels: the direction (with the errors and
+the merit terms at the current point) and the merit at a trial point; Python keeps the scalars
+of the line search.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from symse3.ocp._interior_bounds import (
+    _Group,
+    _pack_bounds,
+    _pack_duals,
+    _probe,
+    _step_sizes,
+    _total,
+)
+
+#: Armijo's constant, the barrier error factor of a mu update, the safeguard of the bound duals,
+#: IPOPT's bound push, the augmented weight of the terminal equalities.
+_ETA, _KAPPA_EPS, _KAPPA_SIGMA, _PUSH, RHO = 1e-4, 10.0, 1e10, 1e-2, 1e6
+#: Regularisations of the Hessian tried in turn when a factorisation fails: from a cold start
+#: they reach much further than for a warm re-solve.
+_DELTAS = (0.0, *(10.0 ** k for k in range(-8, 5)))
+_DIRECTION = ("error", "dx", "du", "lam_next", "nu_next", "dDs", "dDt", "alpha", "merit",
+              "finite")
+
+
+# ----------------------------------------------------------------------------- functions
+
+
+def _theta(gaps, eq, groups) -> ca.MX:
+    """The l1 norm of the gaps, the terminal equalities and the slack equations."""
+    return _total([ca.fabs(gaps), ca.fabs(eq)] + [ca.fabs(r) for g in groups
+                                                   for r in (g.rl, g.ru)])
+
+
+def _log_barrier(groups) -> ca.MX:
+    """``-sum log s`` over the bounded slacks."""
+    return -_total([m * ca.log(s) for g in groups for m, s in ((g.ml, g.sl), (g.mh, g.su))])
+
+
+def _largest_product(groups, mu) -> ca.MX:
+    """The largest ``|s z - mu|`` of the bounded pairs."""
+    parts = [ca.vec(ca.fabs(m * (s * z - mu))) for g in groups
+             for m, s, z in ((g.ml, g.sl, g.zl), (g.mh, g.su, g.zu)) if s.numel()]
+    return ca.mmax(ca.vertcat(*parts, ca.MX(0)))
+
+
+def functions(p: dict, first) -> tuple[ca.Function, ca.Function]:
+    """The direction and merit functions from the pieces of :func:`symse3.ocp.interior._iteration`
+    (``p``: its symbols and expressions) and its step function ``first``::
+
+        direction(X, U, P, pt, lam, nu, Ds, Dt, Bs, Bt, free, rho, delta, mu)
+            -> (error, dx, du, lam_next, nu_next, dDs, dDt, alpha, merit, finite)
+        merit(X, U, P, pt, Ds, Dt, Bs, Bt, dx, du, dDs, dDt, alpha) -> (l, B, theta)
+
+    ``error``: (primal, dual, largest |s z - mu|, largest s z); ``dDs``, ``dDt`` the steps of the
+    packed slacks and duals; ``alpha`` the fraction-to-boundary step sizes (primal, dual);
+    ``merit``: (l, B, theta, grad l . d, sum ds / s) at the current point; ``finite`` a number
+    that is finite unless the factorisation failed."""
+    L, groups, base, mu = p["layout"], p["groups"], p["base"], p["mu"]
+    N = L.N
+    out = first(p["H"], *base[:3], p["HN"], *base[3:], p["Js"], groups[0].sigma(),
+                groups[0].gamma(mu, mu), p["Jt"], groups[1].sigma(), groups[1].gamma(mu, mu),
+                p["free"], p["rho"], p["delta"])
+    dx, du, lam_n, nu_n = out[:4]
+    steps = [g.steps(dc, mu, mu) for g, dc in zip(groups, out[4:6], strict=True)]
+    ap, ad = _step_sizes(groups, steps, ca.fmax(0.99, 1 - mu))
+    l_xu, lN_x = base[0], base[3]
+    slope = ca.dot(l_xu, ca.vertcat(dx[:, :N], du)) + ca.dot(lN_x, dx[:, N])
+    ds_s = _total([m * d / s for g, st in zip(groups, steps, strict=True)
+                   for m, d, s in ((g.ml, st[0], g.sl), (g.mh, st[1], g.su))])
+    error = ca.vertcat(p["residuals"][0], p["residuals"][1], _largest_product(groups, mu),
+                       _largest_product(groups, 0))
+    merit = ca.vertcat(p["cost"], _log_barrier(groups), _theta(base[2], base[5], groups),
+                       slope, ds_s)
+    dD = [ca.densify(ca.vertcat(*st)) for st in steps]
+    direction = ca.Function(
+        f"ip_direction_{L.nx}_{L.nu}_{N}", p["inputs"],
+        [error, dx, du, lam_n, nu_n, dD[0], dD[1], ca.vertcat(ap, ad), merit,
+         _probe([dx, du, lam_n, nu_n, *dD, ap, ad])],
+        p["names"][:-1] + ["mu"], list(_DIRECTION))
+    return direction, _merit_function(p)
+
+
+def _merit_function(p: dict) -> ca.Function:
+    """(l, B, theta) at the point moved by alpha along the direction (the slacks; their duals
+    do not enter the merit)."""
+    L, model, sb, tb, n_eq = p["layout"], p["model"], p["sb"], p["tb"], p["n_eq"]
+    N, m_s, m_t = L.N, p["m_s"], p["m_t"]
+    X, U, P, pt = p["inputs"][:4]
+    Ds, Dt, Bs, Bt = p["Ds"], p["Dt"], p["Bs"], p["Bt"]
+    sym = ca.MX.sym
+    dx, du = sym("dx", *X.shape), sym("du", *U.shape)
+    dDs, dDt, alpha = sym("dDs", *Ds.shape), sym("dDt", *Dt.shape), sym("alpha")
+    Xa, Ua = X + alpha * dx, U + alpha * du
+    Dsa = ca.vertcat(Ds[:2 * m_s, :] + alpha * dDs[:2 * m_s, :], Ds[2 * m_s:, :])
+    Dta = ca.vertcat(Dt[:2 * m_t] + alpha * dDt[:2 * m_t], Dt[2 * m_t:])
+    d = ca.densify
+    S, T = model.stage(Xa[:, :N], Ua, P), model.terminal(Xa[:, N], pt)
+    cN = d(T["c"])
+    cs = ca.vertcat(d(S["c"]), Xa[list(sb), :N] if len(sb) else ca.MX(0, N))
+    ct = ca.vertcat(cN[n_eq:], Xa[list(tb), N] if len(tb) else ca.MX(0, 1))
+    groups = [_Group(cs, Dsa, Bs, m_s), _Group(ct, Dta, Bt, m_t)]
+    cost = ca.sum2(d(S["l"])) + d(T["l"])
+    return ca.Function(f"ip_merit_{L.nx}_{L.nu}_{N}",
+                       [X, U, P, pt, Ds, Dt, Bs, Bt, dx, du, dDs, dDt, alpha],
+                       [cost, _log_barrier(groups),
+                        _theta(d(S["f"]) - Xa[:, 1:], cN[:n_eq], groups)],
+                       ["X", "U", "P", "pt", "Ds", "Dt", "Bs", "Bt", "dx", "du", "dDs", "dDt",
+                        "alpha"], ["l", "B", "theta"])
+
+
+# ----------------------------------------------------------------------------- the start
+
+
+def pushed(v, lo, hi, push: float = _PUSH):
+    """``v`` moved inside its bounds (IPOPT's bound_push and bound_frac): by at least
+    ``push max(1, |bound|)`` from each, and at most a fraction ``push`` of the interval."""
+    v, lo, hi = (np.asarray(a, dtype=float) for a in (v, lo, hi))
+    with np.errstate(invalid="ignore"):
+        width = np.where(np.isfinite(lo) & np.isfinite(hi), hi - lo, np.inf)
+        pl = np.minimum(push * np.maximum(1.0, np.abs(lo)), push * width)
+        ph = np.minimum(push * np.maximum(1.0, np.abs(hi)), push * width)
+        return np.clip(v, np.where(np.isfinite(lo), lo + pl, -np.inf),
+                       np.where(np.isfinite(hi), hi - ph, np.inf))
+
+
+def start(ip, X, U, P, pt, lo_s, hi_s, lo_t, hi_t, mu0: float):
+    """The cold start of the module docstring: (X, U) and the packed bounds and duals."""
+    L, g, t = ip.layout, ip.layout.ng, ip.layout.nt - ip.n_eq
+    X, U = np.array(X, dtype=float, order="F"), np.array(U, dtype=float, order="F")
+    if len(ip.sb):
+        X[ip.sb, :L.N] = pushed(X[ip.sb, :L.N], lo_s[g:], hi_s[g:])
+    if len(ip.tb):
+        X[ip.tb, L.N] = pushed(X[ip.tb, L.N], lo_t[t:], hi_t[t:])
+    bounds = ip.bounds(lo_s, hi_s, lo_t, hi_t)
+    duals = ip.duals(X, U, P, pt, bounds, mu0)
+    for key in ("s", "t"):
+        for side, m in (("l", bounds[key][2]), ("u", bounds[key][3])):
+            duals[f"z{side}_{key}"] = np.where(m, 1.0, 0.0)
+    Bs, Bt = _pack_bounds(bounds)
+    Ds, Dt = _pack_duals(duals, Bs, Bt, ip.m_s, ip.m_t)
+    return X, U, {"lam": duals["lam"], "nu": duals["nu"], "Ds": Ds, "Dt": Dt.ravel(),
+                  "Bs": Bs, "Bt": Bt}
+
+
+# ----------------------------------------------------------------------------- the iterations
+
+
+def solve(ip, X, U, P, pt, packed: dict, *, tol: float, tol_dual: float,
+          tol_complementarity: float, max_iter: int, mu0: float, log: list | None) -> dict:
+    """The iterations of the module docstring from :func:`start`; returns X, U, the packed
+    ``lam, nu, Ds, Dt``, ``converged``, ``iterations``, ``cost``, ``residuals``, ``mu``,
+    ``finite``."""
+    lam, nu, Ds, Dt = (np.array(packed[k], dtype=float, order="F")
+                       for k in ("lam", "nu", "Ds", "Dt"))
+    Bs, Bt = packed["Bs"], packed["Bt"]
+    data = [ca.DM(P), ca.DM(pt)], [ca.DM(Bs), ca.DM(Bt), ca.DM(ip.free), ca.DM(RHO)]
+    mu, index, filt, mu_min = mu0, 0, None, tol_complementarity / 10
+    converged, finite, it, res, cost = False, True, 0, {}, np.nan
+    for it in range(max_iter + 1):  # noqa: B007 (reported)
+        point = [ca.DM(X), ca.DM(U), *data[0], ca.DM(lam), ca.DM(nu), ca.DM(Ds), ca.DM(Dt),
+                 *data[1]]
+        out, index = _direction(ip, point, index, mu)
+        err, merit = out["error"].full().ravel(), out["merit"].full().ravel()
+        res = {"primal": err[0], "dual": err[1], "complementarity": err[3]}
+        cost = float(merit[0])
+        finite = bool(np.isfinite(err).all() and np.isfinite(merit).all())
+        converged = (finite and err[0] <= tol and err[1] <= tol_dual
+                     and err[3] <= tol_complementarity)
+        if log is not None:
+            log.append(res | {"mu": mu})
+        if converged or not finite or it == max_iter or not np.isfinite(float(out["finite"])):
+            break
+        while max(err[:3]) <= _KAPPA_EPS * mu and mu > mu_min:  # the barrier problem is solved
+            mu, filt = max(mu_min, min(0.2 * mu, mu ** 1.5)), None
+            out, index = _direction(ip, point, index, mu)
+            err, merit = out["error"].full().ravel(), out["merit"].full().ravel()
+        filt = filt or _Filter(merit[2])
+        alpha = filt.step(ip, point, out, merit, mu)
+        if alpha is None:       # IPOPT would restore feasibility here: the caller falls back
+            break
+        ad = float(out["alpha"].full().ravel()[1])
+        X, U = X + alpha * out["dx"].full(), U + alpha * out["du"].full()
+        lam = lam + alpha * (out["lam_next"].full() - lam)
+        nu = nu + alpha * (out["nu_next"].full().ravel() - nu)
+        Ds = _moved(Ds, out["dDs"].full(), alpha, ad, Bs, ip.m_s, mu)
+        Dt = _moved(Dt, out["dDt"].full(), alpha, ad, Bt, ip.m_t, mu)
+    return {"X": X, "U": U, "lam": lam, "nu": nu, "Ds": Ds, "Dt": Dt, "converged": converged,
+            "iterations": it, "cost": cost, "residuals": res, "mu": mu, "finite": finite}
+
+
+def _direction(ip, point, index: int, mu: float):
+    """The direction with the smallest regularisation of :data:`_DELTAS`, from ``index - 1``
+    on, whose factorisation succeeds; (outputs, index)."""
+    for i in range(max(index - 1, 0), len(_DELTAS)):
+        out = dict(zip(_DIRECTION, ip._direction_dm(point + [_DELTAS[i], mu]), strict=True))
+        if np.isfinite(float(out["finite"])):
+            return out, i
+    return out, len(_DELTAS) - 1
+
+
+def _moved(D, dD, alpha: float, ad: float, B, m: int, mu: float) -> np.ndarray:
+    """The packed (s_l, s_u, z_l, z_u) after the step (slacks by alpha, duals by ad), every
+    bounded z within [mu / (k s), k mu / s]."""
+    shape = np.shape(D)
+    D, dD, B = (np.reshape(a, (4 * m, -1)) for a in (D, dD, B))
+    s = D[:2 * m] + alpha * dD[:2 * m]
+    z = D[2 * m:] + ad * dD[2 * m:]
+    bounded = np.concatenate([B[2 * m:3 * m], B[3 * m:]], axis=0) > 0
+    z = np.where(bounded, np.clip(z, mu / (_KAPPA_SIGMA * s), _KAPPA_SIGMA * mu / s), z)
+    return np.asfortranarray(np.vstack([s, z]).reshape(shape))
+
+
+class _Filter:
+    """IPOPT's filter of one barrier problem: the (theta, phi) pairs that a trial point must
+    improve on, and its line search."""
+
+    _GAMMA_THETA, _GAMMA_PHI, _DELTA, _S_THETA, _S_PHI = 1e-5, 1e-8, 1.0, 1.1, 2.3
+
+    def __init__(self, theta0: float):
+        self.entries = [(1e4 * max(1.0, theta0), -np.inf)]
+        self.theta_min = 1e-4 * max(1.0, theta0)
+
+    def acceptable(self, theta: float, phi: float) -> bool:
+        return all(theta < t or phi < f for t, f in self.entries)
+
+    def step(self, ip, point, out, merit, mu: float) -> float | None:
+        """The accepted step size, or None (no trial point acceptable down to alpha_min)."""
+        l0, B0, th0, slope, ds_s = merit
+        phi0, D = l0 + mu * B0, slope - mu * ds_s
+        gt, gp = self._GAMMA_THETA, self._GAMMA_PHI
+        alpha_min = 1e-10
+        if D < 0:
+            alpha_min = min(gt, gp * th0 / -D,
+                            self._DELTA * th0 ** self._S_THETA / (-D) ** self._S_PHI)
+        alpha = float(out["alpha"].full().ravel()[0])
+        X, U, P, pt, _, _, Ds, Dt, Bs, Bt = point[:10]
+        step = [out[k] for k in ("dx", "du", "dDs", "dDt")]
+        while alpha >= alpha_min:
+            l, B, th = (float(v) for v in ip._merit_dm([X, U, P, pt, Ds, Dt, Bs, Bt, *step,
+                                                       alpha]))
+            phi = l + mu * B
+            if np.isfinite(phi + th) and self.acceptable(th, phi):
+                switching = D < 0 and alpha * (-D) ** self._S_PHI > self._DELTA * th0 ** \
+                    self._S_THETA
+                if switching and th0 <= self.theta_min:
+                    if phi <= phi0 + _ETA * alpha * D:      # an f-type step: no filter entry
+                        return alpha
+                elif th <= (1 - gt) * th0 or phi <= phi0 - gp * th0:
+                    self.entries.append(((1 - gt) * th0, phi0 - gp * th0))
+                    return alpha
+            alpha *= 0.5
+        return None
