@@ -230,7 +230,7 @@ def fast_paths(quick: bool, run: _record.Run) -> None:
     moves = [gf]
     for _ in range(4 if quick else 12):
         moves.append(_moved(moves[-1], rng, 0.005))
-    t_cold, motion = timed(solve_robot_motion, robot, sim.PAPER_Q0, gf, 6.0, Xf=Xf)
+    t_cold, t_cold_ip, motion, cold_ip = _cold_solves(robot, gf, Xf, 2 if quick else 5)
     last = {"own": motion}
 
     def own(g):
@@ -253,6 +253,8 @@ def fast_paths(quick: bool, run: _record.Run) -> None:
           f"between calls ({len(moves) - 1} rounds, interleaved), load average "
           f"{os.getloadavg()[0]:.2f}")
     for name, t in (("solve_robot_motion, cold (IPOPT)", t_cold),
+                    (f"RobotPlanner cold='interior-point', first call "
+                     f"({cold_ip.stats['iterations']} iterations)", t_cold_ip),
                     ("solve_robot_motion, warm (IPOPT, its own path)", t_own),
                     (f"RobotPlanner.solve, warm ({its:.0f} interior-point iterations)", t_fast)):
         print(f"{name:<60s} {t:9.4f} {t_own / t:9.1f}")
@@ -262,14 +264,49 @@ def fast_paths(quick: bool, run: _record.Run) -> None:
     run.tables["robot"] = _record.markdown(
         ["variant", "median", "IPOPT warm / this", "target"],
         [["`solve_robot_motion`, cold (IPOPT)", _ms(t_cold), f"{t_own / t_cold:.2g}", ""],
+         [f"`RobotPlanner(cold=\"interior-point\")`, first call "
+          f"({cold_ip.stats['iterations']} iterations)", _ms(t_cold_ip),
+          f"{t_own / t_cold_ip:.2g}", "≤ 0.5 s"],
          ["`solve_robot_motion`, warm-started (IPOPT, its own path)", _ms(t_own), "1", ""],
          [f"`RobotPlanner.solve`, warm ({its:.0f} interior-point iterations)", _ms(t_fast),
           f"{t_own / t_fast:.3g}", "≥ 5"]])
+    print(f"cold interior point vs IPOPT: relative difference in J "
+          f"{abs(cold_ip.J - motion.J) / motion.J:.1e}, IPOPT / interior point "
+          f"{t_cold / t_cold_ip:.2f} (medians of interleaved cold solves)")
+    run.numbers.update({"robot cold interior-point s": t_cold_ip,
+                        "robot cold IPOPT / interior-point": t_cold / t_cold_ip,
+                        "robot cold J difference": abs(cold_ip.J - motion.J) / motion.J})
     run.numbers.update({"robot cold s": t_cold, "robot IPOPT warm ms": t_own * 1e3,
                         "robot planner warm ms": t_fast * 1e3,
                         "IPOPT / robot planner": _ratio(rows, "own", "fast"),
                         "robot planner J difference": err, "robot planner iterations": its})
-    _print_crocoddyl(rows, peers, cold_peers, t_cold, run)
+    _print_crocoddyl(rows, peers, cold_peers, t_cold, t_cold_ip, run)
+
+
+def _cold_solves(robot, gf, Xf, rounds: int):
+    """Medians of interleaved cold solves of the paper task: ``solve_robot_motion`` (IPOPT) and
+    a ``RobotPlanner(cold="interior-point")`` first call (its interior point built
+    beforehand); (t_ipopt, t_interior, the IPOPT motion, the interior-point motion)."""
+    from symse3 import sim
+    from symse3.ocp import RobotPlanner, solve_robot_motion
+
+    planner = RobotPlanner(robot, N=60, cold="interior-point")
+    planner.ip                                                  # built, not timed
+
+    def interior():
+        planner.reset()
+        return planner.solve(sim.PAPER_Q0, gf, 6.0, Xf=Xf)
+
+    times = {"ipopt": [], "interior": []}
+    for _ in range(rounds):
+        t, motion = timed(solve_robot_motion, robot, sim.PAPER_Q0, gf, 6.0, Xf=Xf)
+        times["ipopt"].append(t)
+        t, cold = timed(interior)
+        times["interior"].append(t)
+    if cold.stats["solver"] != "interior-point":
+        print("cold interior point: did not converge, IPOPT took over")
+    return (statistics.median(times["ipopt"]), statistics.median(times["interior"]), motion,
+            cold)
 
 
 def _crocoddyl_variants(robot, gf, Xf):
@@ -298,7 +335,7 @@ def _crocoddyl_variants(robot, gf, Xf):
     return variants, cold
 
 
-def _print_crocoddyl(rows, peers, cold, t_cold, run):
+def _print_crocoddyl(rows, peers, cold, t_cold, t_cold_ip, run):
     """The peers' rows beside RobotPlanner's (medians of the per-round ratios: their time over
     RobotPlanner's, above 1 means RobotPlanner is faster)."""
     if not peers:
@@ -316,7 +353,9 @@ def _print_crocoddyl(rows, peers, cold, t_cold, run):
     print(f"{'RobotPlanner (ours)':<28s} {t_cold:9.3f} {'IPOPT':>5s} {fast:9.4f} "
           f"{its:5.0f} {1.0:7.2f} {'0 (hard)':>14s}")
     table = [["**`RobotPlanner`** (cold: `solve_robot_motion`, IPOPT)", _ms(t_cold), "",
-              f"**{_ms(fast)}**", f"{its:.0f}", "1", "0 (hard constraint)"]]
+              f"**{_ms(fast)}**", f"{its:.0f}", "1", "0 (hard constraint)"],
+             ["**`RobotPlanner(cold=\"interior-point\")`**", _ms(t_cold_ip), "", "", "", "",
+              "0 (hard constraint)"]]
     for name in peers:
         t, first = cold[name]
         warm = statistics.median(s for s, _ in rows[name])

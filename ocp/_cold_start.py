@@ -125,7 +125,7 @@ def _merit_function(p: dict) -> ca.Function:
     Dsa = ca.vertcat(Ds[:2 * m_s, :] + alpha * dDs[:2 * m_s, :], Ds[2 * m_s:, :])
     Dta = ca.vertcat(Dt[:2 * m_t] + alpha * dDt[:2 * m_t], Dt[2 * m_t:])
     d = ca.densify
-    S, T = model.stage(Xa[:, :N], Ua, P), model.terminal(Xa[:, N], pt)
+    S, T = model.stage_values(Xa[:, :N], Ua, P), model.terminal(Xa[:, N], pt)
     cN = d(T["c"])
     cs = ca.vertcat(d(S["c"]), Xa[list(sb), :N] if len(sb) else ca.MX(0, N))
     ct = ca.vertcat(cN[n_eq:], Xa[list(tb), N] if len(tb) else ca.MX(0, 1))
@@ -180,16 +180,17 @@ def solve(ip, X, U, P, pt, packed: dict, *, tol: float, tol_dual: float,
           tol_complementarity: float, max_iter: int, mu0: float, log: list | None) -> dict:
     """The iterations of the module docstring from :func:`start`; returns X, U, the packed
     ``lam, nu, Ds, Dt``, ``converged``, ``iterations``, ``cost``, ``residuals``, ``mu``,
-    ``finite``."""
-    lam, nu, Ds, Dt = (np.array(packed[k], dtype=float, order="F")
-                       for k in ("lam", "nu", "Ds", "Dt"))
-    Bs, Bt = packed["Bs"], packed["Bt"]
-    data = [ca.DM(P), ca.DM(pt)], [ca.DM(Bs), ca.DM(Bt), ca.DM(ip.free), ca.DM(RHO)]
+    ``finite``. The iterate stays in CasADi matrices (numpy conversions would cost more than
+    the updates)."""
+    X, U, lam, nu, Ds, Dt = (ca.DM(np.asarray(a, dtype=float)) for a in (
+        X, U, packed["lam"], packed["nu"], packed["Ds"], packed["Dt"]))
+    data = [ca.DM(P), ca.DM(pt)], [ca.DM(packed["Bs"]), ca.DM(packed["Bt"]), ca.DM(ip.free),
+                                   ca.DM(RHO)]
+    bounded = [_bounded(packed[k], m) for k, m in (("Bs", ip.m_s), ("Bt", ip.m_t))]
     mu, index, filt, mu_min = mu0, 0, None, tol_complementarity / 10
     converged, finite, it, res, cost = False, True, 0, {}, np.nan
     for it in range(max_iter + 1):  # noqa: B007 (reported)
-        point = [ca.DM(X), ca.DM(U), *data[0], ca.DM(lam), ca.DM(nu), ca.DM(Ds), ca.DM(Dt),
-                 *data[1]]
+        point = [X, U, *data[0], lam, nu, Ds, Dt, *data[1]]
         out, index = _direction(ip, point, index, mu)
         err, merit = out["error"].full().ravel(), out["merit"].full().ravel()
         res = {"primal": err[0], "dual": err[1], "complementarity": err[3]}
@@ -209,14 +210,15 @@ def solve(ip, X, U, P, pt, packed: dict, *, tol: float, tol_dual: float,
         alpha = filt.step(ip, point, out, merit, mu)
         if alpha is None:       # IPOPT would restore feasibility here: the caller falls back
             break
-        ad = float(out["alpha"].full().ravel()[1])
-        X, U = X + alpha * out["dx"].full(), U + alpha * out["du"].full()
-        lam = lam + alpha * (out["lam_next"].full() - lam)
-        nu = nu + alpha * (out["nu_next"].full().ravel() - nu)
-        Ds = _moved(Ds, out["dDs"].full(), alpha, ad, Bs, ip.m_s, mu)
-        Dt = _moved(Dt, out["dDt"].full(), alpha, ad, Bt, ip.m_t, mu)
-    return {"X": X, "U": U, "lam": lam, "nu": nu, "Ds": Ds, "Dt": Dt, "converged": converged,
-            "iterations": it, "cost": cost, "residuals": res, "mu": mu, "finite": finite}
+        ad = float(out["alpha"][1])
+        X, U = X + alpha * out["dx"], U + alpha * out["du"]
+        lam = lam + alpha * (out["lam_next"] - lam)
+        nu = nu + alpha * (out["nu_next"] - nu)
+        Ds = _moved(Ds, out["dDs"], alpha, ad, bounded[0], ip.m_s, mu)
+        Dt = _moved(Dt, out["dDt"], alpha, ad, bounded[1], ip.m_t, mu)
+    return {"X": X.full(), "U": U.full(), "lam": lam.full(), "nu": nu.full().ravel(),
+            "Ds": Ds.full(), "Dt": Dt.full().ravel(), "converged": converged, "iterations": it,
+            "cost": cost, "residuals": res, "mu": mu, "finite": finite}
 
 
 def _direction(ip, point, index: int, mu: float):
@@ -229,16 +231,19 @@ def _direction(ip, point, index: int, mu: float):
     return out, len(_DELTAS) - 1
 
 
-def _moved(D, dD, alpha: float, ad: float, B, m: int, mu: float) -> np.ndarray:
+def _bounded(B, m: int) -> ca.DM:
+    """1 for the bounded (z_l, z_u) rows of packed bounds B (lo, hi, has lo, has hi)."""
+    B = np.reshape(B, (4 * m, -1))
+    return ca.DM(np.concatenate([B[2 * m:3 * m], B[3 * m:]], axis=0) > 0)
+
+
+def _moved(D, dD, alpha: float, ad: float, bounded, m: int, mu: float) -> ca.DM:
     """The packed (s_l, s_u, z_l, z_u) after the step (slacks by alpha, duals by ad), every
     bounded z within [mu / (k s), k mu / s]."""
-    shape = np.shape(D)
-    D, dD, B = (np.reshape(a, (4 * m, -1)) for a in (D, dD, B))
-    s = D[:2 * m] + alpha * dD[:2 * m]
-    z = D[2 * m:] + ad * dD[2 * m:]
-    bounded = np.concatenate([B[2 * m:3 * m], B[3 * m:]], axis=0) > 0
-    z = np.where(bounded, np.clip(z, mu / (_KAPPA_SIGMA * s), _KAPPA_SIGMA * mu / s), z)
-    return np.asfortranarray(np.vstack([s, z]).reshape(shape))
+    s = D[:2 * m, :] + alpha * dD[:2 * m, :]
+    z = D[2 * m:, :] + ad * dD[2 * m:, :]
+    clipped = ca.fmin(ca.fmax(z, mu / (_KAPPA_SIGMA * s)), _KAPPA_SIGMA * mu / s)
+    return ca.vertcat(s, bounded * clipped + (1 - bounded) * z)
 
 
 class _Filter:

@@ -259,6 +259,20 @@ class RobotModel(_stages.Model):
             out["c_xu"] = ca.vertcat(b_xu, *[t[1] for t in taus])
         return out
 
+    def stage_values(self, x, u, p) -> dict:
+        if not self.compiled:
+            return super().stage_values(x, u, p)
+        N, n = self.layout.N, self.robot.nq
+        h, eps = p[0, :], p[1, :]
+        f, _, b, _ = kernel(_linear_functions(n, self.limits)).map(N)(x, u, h)
+        cost = self.points["cost"].map(N)
+        l = sum(cost(x, u, s, w, eps, self.M, self.Minv)[0] for s, w in self._quadrature(h))
+        c = ca.MX(0, N)
+        if self.limits:
+            value = self.points["torque_value"].map(N)
+            c = ca.vertcat(b, *[value(x, u, s * h) for s in CHECKS])
+        return {"l": l, "f": f, "c": c}
+
     def stage_hessian(self, x, u, p, lam_f, lam_c, sigma):
         if not self.compiled:
             return self._stage_functions[1](x, u, p, lam_f, lam_c, sigma)

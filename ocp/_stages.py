@@ -114,6 +114,12 @@ class Model(abc.ABC):
     def stage(self, x, u, p) -> dict:
         """The :data:`STAGE_BLOCKS` of all stages: x, u (nx | nu, N), p (nps, N)."""
 
+    def stage_values(self, x, u, p) -> dict:
+        """``l``, ``f`` and ``c`` of all stages (a line search needs no derivatives; a model
+        with cheaper values than :meth:`stage` overrides this)."""
+        S = self.stage(x, u, p)
+        return {k: S[k] for k in ("l", "f", "c")}
+
     @abc.abstractmethod
     def stage_hessian(self, x, u, p, lam_f, lam_c, sigma):
         """H (nxu, nxu N) of ``sigma l + lam_f^T f + lam_c^T c`` for multipliers lam_f

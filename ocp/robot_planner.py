@@ -5,9 +5,11 @@ the regularisation, the limits along the continuous trajectory), solved by the p
 interior-point method of :mod:`symse3.ocp.interior`: each iteration ONE call (the derivative
 blocks of the per-point functions, the residuals, one Riccati factorisation with Mehrotra's
 predictor and corrector, the step; its stage kernels compiled once per robot, for every N),
-warm-started from the previous solution and its multipliers. The first call, and any call the
-interior point does not finish, goes through IPOPT (:func:`symse3.ocp.solve_robot_motion`),
-whose multipliers then start the next call. The torque tightenings between check points are
+warm-started from the previous solution and its multipliers. The first call goes through IPOPT
+(:func:`symse3.ocp.solve_robot_motion`), whose multipliers then start the next call, or, with
+``cold="interior-point"``, through the same interior point from IPOPT's guess and with IPOPT's
+globalisation (:mod:`symse3.ocp._cold_start`); any call the interior point does not finish goes
+through IPOPT. The torque tightenings between check points are
 kept from call to call and refined as in :func:`symse3.ocp.solve_robot_motion`.
 """
 
@@ -57,6 +59,12 @@ class RobotPlanner:
         1e-11).
     max_iter : int
         Interior-point iterations per call before the call falls back to IPOPT.
+    cold : {"ipopt", "interior-point"}
+        How a call without a warm start (the first, or after :meth:`reset`) is solved: by IPOPT
+        (:func:`~symse3.ocp.solve_robot_motion`, the default) or by the interior point from the
+        same guess with IPOPT's globalisation (:mod:`symse3.ocp._cold_start`; it waits for the
+        interior point's build), IPOPT taking over when it does not converge. Both reach a
+        local optimum; on the study's 50 tasks the same one on 32 of the 39 that both solve.
     specialised : bool
         How the interior point is compiled. False (default): its stage kernels once per robot
         and metric, for every N (in the background during the first call; with an empty cache
@@ -80,8 +88,10 @@ class RobotPlanner:
 
     def __init__(self, robot, N: int = 60, metric=None, limits: bool = True,
                  regularization: float = _robot.REGULARIZATION, tol: float = 1e-8,
-                 max_iter: int = 40, specialised: bool = False):
-        self.robot, self.N, self.limits = robot, _check_N(N), bool(limits)
+                 max_iter: int = 40, cold: str = "ipopt", specialised: bool = False):
+        if cold not in ("ipopt", "interior-point"):
+            raise ValueError(f"cold: expected 'ipopt' or 'interior-point', got {cold!r}")
+        self.robot, self.N, self.limits, self.cold = robot, _check_N(N), bool(limits), cold
         self.metric = _as_metric(metric)
         self.regularization = check_real(regularization, "regularization")
         self.tol, self.max_iter = check_real(tol, "tol"), int(max_iter)
@@ -129,7 +139,7 @@ class RobotPlanner:
         return f"RobotPlanner({self.robot.name!r}, N={self.N}, limits={self.limits})"
 
     def reset(self) -> None:
-        """Forget the previous solution (the next call goes through IPOPT)."""
+        """Forget the previous solution (the next call is a cold one, see ``cold``)."""
         with self._lock:
             self._last = None
 
@@ -140,7 +150,7 @@ class RobotPlanner:
         _robot.check_start(self.robot, q0, dq0, self.limits)  # as a fresh planner (IPOPT) does
         check_reach(self.robot, gf, self.limits)
         with self._lock:
-            if self._last is not None:
+            if self._last is not None or self.cold == "interior-point":
                 motion = self._interior(q0, dq0, gf, Xf, T)
                 if motion is not None:
                     return motion
@@ -185,22 +195,41 @@ class RobotPlanner:
                              zs=np.vstack([lam_g[L.path_rows()].T, node[:, :-1]]),
                              zt=np.r_[lam_g[L.terminal_rows()[12:]], node[:, -1]])
 
+    def _warm_start(self, q0, dq0):
+        """The previous solution, moved to the new start, with its duals (None: IPOPT's)."""
+        last, duals = self._last
+        n = self.robot.nq
+        X = np.hstack([last.q, last.dq, last.ddq]).T.copy(order="F")
+        X[:n, 0], X[n:2 * n, 0] = q0, dq0
+        return (X, last.jerk.T.copy(order="F"), duals, last.stats["margin_hi"].copy(),
+                last.stats["margin_lo"].copy(), None)
+
+    def _cold_start(self, q0, dq0, gf, Xf, T):
+        """The first round from the cold guess of :func:`~symse3.ocp.solve_robot_motion` (None
+        when it does not converge)."""
+        L, n = self.ip.layout, self.robot.nq
+        hi, lo = (np.zeros((len(_robot.CHECKS) * L.N + 1, n)) for _ in range(2))
+        _, x, jerk = _robot._initial_guess(self.robot, q0, dq0, gf, Xf, T, L.N)
+        P, pt, bounds = self._problem_data(q0, dq0, gf, Xf, T, hi, lo)
+        out = self.ip.solve_cold(x.T, jerk.T, P, pt, *bounds, tol=self.tol)
+        return (out["X"], out["U"], out["duals"], hi, lo, out) if out["converged"] else None
+
     def _interior(self, q0, dq0, gf, Xf, T):
         t0 = time.perf_counter()
-        last, duals = self._last
-        L, n = self.ip.layout, self.robot.nq
-        hi, lo = last.stats["margin_hi"].copy(), last.stats["margin_lo"].copy()
-        X = np.hstack([last.q, last.dq, last.ddq]).T.copy(order="F")
-        U = last.jerk.T.copy(order="F")
-        X[:n, 0], X[n:2 * n, 0] = q0, dq0
+        start = (self._warm_start(q0, dq0) if self._last is not None
+                 else self._cold_start(q0, dq0, gf, Xf, T))
+        if start is None:
+            return None
+        X, U, duals, hi, lo, out = start
         P, pt, bounds = self._problem_data(q0, dq0, gf, Xf, T, hi, lo)
         if duals is None:
-            duals = self._duals_from_ipopt(last, X, U, P, pt, bounds)
+            duals = self._duals_from_ipopt(self._last[0], X, U, P, pt, bounds)
         iterations, rounds = 0, 0
-        times = np.linspace(0.0, T, L.N + 1)
+        times = np.linspace(0.0, T, self.N + 1)
         for rounds in range(1, _robot._ROUNDS + 1):  # noqa: B007 (reported)
-            out = self.ip.solve(X, U, P, pt, *bounds, duals=duals, tol=self.tol,
-                                max_iter=self.max_iter, mu_warm=_MU_WARM)
+            if out is None:
+                out = self.ip.solve(X, U, P, pt, *bounds, duals=duals, tol=self.tol,
+                                    max_iter=self.max_iter, mu_warm=_MU_WARM)
             iterations += out["iterations"]
             if not out["converged"]:  # a non-finite iterate never is: IPOPT takes over
                 return None
@@ -210,6 +239,7 @@ class RobotPlanner:
             if not self.limits or not _robot.tighten(traj, hi, lo, peaks):
                 break
             P, pt, bounds = self._problem_data(q0, dq0, gf, Xf, T, hi, lo)
+            out = None
         wall = time.perf_counter() - t0
         motion = _robot.result(self.metric, traj, out["cost"], "Solve_Succeeded", True,
                                self.regularization, hi, lo,

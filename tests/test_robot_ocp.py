@@ -184,6 +184,57 @@ def test_a_new_horizon_compiles_nothing(planner, tight, task, monkeypatch):
     assert abs(fast.J - ref.J) <= 1e-8 * ref.J
 
 
+def test_a_cold_interior_point_reaches_ipopts_optimum(tight, task):
+    """``cold="interior-point"``: the first call runs the structured interior point from the
+    same guess as IPOPT, with IPOPT's globalisation (monotone barrier, filter line search), and
+    the torque refinement rounds warm from there; it reaches IPOPT's optimum (measured: 2.6e-9
+    relative in J, the limits binding, 4 rounds) with every limit held and the goal reached."""
+    planner = RobotPlanner(tight, N=24, cold="interior-point")
+    cold = planner.solve(Q0, task[0], T, Xf=task[1])
+    assert cold.stats["solver"] == "interior-point" and cold.stats["rounds"] > 1
+    ref = solve_robot_motion(tight, Q0, task[0], T, N=24, Xf=task[1])
+    assert abs(cold.J - ref.J) <= 1e-7 * ref.J
+    for kind in ("position", "velocity", "torque"):
+        assert cold.margins[kind].min() > -1e-6
+    g, X, _ = cold.curve.evaluate(np.array([T]))
+    assert np.abs(se3.log(se3.inv(task[0]) @ g[0])).max() < 1e-8
+    assert np.abs(X[0] - task[1]).max() < 1e-8
+    with pytest.raises(ValueError, match="cold"):
+        RobotPlanner(tight, N=24, cold="fatrop")
+
+
+def test_a_cold_interior_point_that_finds_no_step_falls_back_to_ipopt(tight, task,
+                                                                      monkeypatch):
+    """Where IPOPT would start its restoration phase (no step size acceptable to the filter),
+    the cold interior point gives up and IPOPT solves the call."""
+    from symse3.ocp import _cold_start
+
+    monkeypatch.setattr(_cold_start._Filter, "step", lambda *args: None)
+    planner = RobotPlanner(tight, N=24, cold="interior-point")
+    motion = planner.solve(Q0, task[0], T, Xf=task[1])
+    assert motion.stats["solver"] == "ipopt" and motion.stats["success"]
+
+
+def test_nan_probes_are_not_folded_away(planner, task):
+    """The iteration's finiteness probes carry a NaN (CasADi folds ``0 * x`` and ``x - x`` to 0
+    when a graph is built, so a product with zero cannot): a NaN point reads as not finite."""
+    from symse3.ocp._interior_bounds import _probe
+
+    x = ca.MX.sym("x", 3)
+    assert np.isnan(float(ca.Function("probe", [x], [_probe([x])])([1.0, np.nan, 2.0])))
+    assert float(ca.Function("probe", [x], [_probe([x])])([1.0, 0.5, 2.0])) == 3.5
+    if planner._last is None:
+        planner.solve(Q0, task[0], T, Xf=task[1])
+    ip, L = planner.ip, planner.ip.layout
+    X = np.full((L.nx, L.N + 1), np.nan)
+    args = [X, np.zeros((L.nu, L.N)), np.zeros((L.nps, L.N)), np.zeros(L.npt),
+            np.zeros((L.nx, L.N)), np.zeros(ip.n_eq), np.ones((4 * ip.m_s, L.N)),
+            np.ones(4 * ip.m_t), np.zeros((4 * ip.m_s, L.N)), np.zeros(4 * ip.m_t), ip.free,
+            ip.rho, 0.0, 0.0]
+    out = dict(zip(("residuals", "cost", "point_finite"), ip._residuals_dm(args), strict=True))
+    assert not np.isfinite(float(out["point_finite"]))
+
+
 def test_a_non_finite_iterate_is_never_reported_as_converged(planner, task, monkeypatch):
     """A warm interior point whose step turns NaN (seen about once in 100 warm calls: the
     residuals of the NaN iterate then read 0.0) is not converged: the planner falls back to
