@@ -291,7 +291,7 @@ def _cold_solves(robot, gf, Xf, rounds: int):
     from symse3.ocp import RobotPlanner, solve_robot_motion
 
     planner = RobotPlanner(robot, N=60, cold="interior-point")
-    planner.ip                                                  # built, not timed
+    print(f"cold interior point built in {planner.build_time:.1f} s (not timed below)")
 
     def interior():
         planner.reset()

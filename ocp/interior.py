@@ -49,12 +49,11 @@ from symse3.ocp._interior_bounds import (
     _mean,
     _moved,
     _pack_bounds,
-    _probe,
     _pack_duals,
+    _probe,
     _recentred,
     _split,
     _step_sizes,
-    _total,
     _unpack_duals,
 )
 from symse3.ocp._kernels import kernel
