@@ -13,9 +13,12 @@ the optimum each iteration here is instead
   ``phi = l - mu sum log s``: Armijo's condition on phi when theta is small and the step a
   descent direction of phi, else a sufficient decrease of theta or of phi (the filter then
   remembers the point);
-* mu falls (``mu <- max(mu_min, min(0.2 mu, mu^1.5))``) once the barrier problem's error is
-  below ``10 mu``, and the filter starts again; bound duals stay within
-  ``[mu / (k s), k mu / s]`` (k = 1e10).
+* mu falls (``mu <- max(mu_min, min(0.2 mu, mu^1.5))``, as many times as the test allows)
+  once the barrier problem's error is below ``kappa mu``, and the filter starts again; bound
+  duals stay within ``[mu / (k s), k mu / s]`` (k = 1e10). IPOPT's kappa is 10; here it is
+  1000, which solves each barrier problem more loosely (measured on the 50 study tasks, N = 40:
+  10, 100, 1000 converge on 39, 42, 41 of IPOPT's 45 in 56, 44, 38 s; the paper's task takes 43,
+  28, 18 iterations).
 
 As IPOPT: bounded state components start pushed inside their bounds, the bound duals at 1, the
 slacks at the distance to the bounds (at least 1e-2), mu at 0.1. A step that no step size makes
@@ -43,9 +46,12 @@ from symse3.ocp._interior_bounds import (
     _total,
 )
 
-#: Armijo's constant, the barrier error factor of a mu update, the safeguard of the bound duals,
-#: IPOPT's bound push, the augmented weight of the terminal equalities.
-_ETA, _KAPPA_EPS, _KAPPA_SIGMA, _PUSH, RHO = 1e-4, 10.0, 1e10, 1e-2, 1e6
+#: Armijo's constant, the barrier error factor of a mu update (IPOPT's is 10: module docstring),
+#: the safeguard of the bound duals, IPOPT's bound push, the augmented weight of the terminal
+#: equalities.
+_ETA, _KAPPA_EPS, _KAPPA_SIGMA, _PUSH, RHO = 1e-4, 1e3, 1e10, 1e-2, 1e6
+#: mu's update, ``max(mu_min, min(KAPPA_MU mu, mu ** THETA_MU))`` (IPOPT's defaults).
+_KAPPA_MU, _THETA_MU = 0.2, 1.5
 #: Regularisations of the Hessian tried in turn when a factorisation fails: from a cold start
 #: they reach much further than for a warm re-solve.
 _DELTAS = (0.0, *(10.0 ** k for k in range(-8, 5)))
@@ -67,11 +73,14 @@ def _log_barrier(groups) -> ca.MX:
     return -_total([m * ca.log(s) for g in groups for m, s in ((g.ml, g.sl), (g.mh, g.su))])
 
 
-def _largest_product(groups, mu) -> ca.MX:
-    """The largest ``|s z - mu|`` of the bounded pairs."""
-    parts = [ca.vec(ca.fabs(m * (s * z - mu))) for g in groups
-             for m, s, z in ((g.ml, g.sl, g.zl), (g.mh, g.su, g.zu)) if s.numel()]
-    return ca.mmax(ca.vertcat(*parts, ca.MX(0)))
+def _products(groups) -> tuple[ca.MX, ca.MX]:
+    """The largest and the smallest ``s z`` of the bounded pairs (0 and 1e300 for none)."""
+    pairs = [(m, s * z) for g in groups for m, s, z in ((g.ml, g.sl, g.zl), (g.mh, g.su, g.zu))
+             if s.numel()]
+    largest = ca.mmax(ca.vertcat(*[ca.vec(m * p) for m, p in pairs], ca.MX(0)))
+    smallest = ca.mmin(ca.vertcat(*[ca.vec(m * p + (1 - m) * 1e300) for m, p in pairs],
+                                  ca.MX(1e300)))
+    return largest, smallest
 
 
 def functions(p: dict, first) -> tuple[ca.Function, ca.Function]:
@@ -82,7 +91,7 @@ def functions(p: dict, first) -> tuple[ca.Function, ca.Function]:
             -> (error, dx, du, lam_next, nu_next, dDs, dDt, alpha, merit, finite)
         merit(X, U, P, pt, Ds, Dt, Bs, Bt, dx, du, dDs, dDt, alpha) -> (l, B, theta)
 
-    ``error``: (primal, dual, largest |s z - mu|, largest s z); ``dDs``, ``dDt`` the steps of the
+    ``error``: (primal, dual, largest and smallest s z of the bounded pairs); ``dDs``, ``dDt`` the steps of the
     packed slacks and duals; ``alpha`` the fraction-to-boundary step sizes (primal, dual);
     ``merit``: (l, B, theta, grad l . d, sum ds / s) at the current point; ``finite`` a number
     that is finite unless the factorisation failed."""
@@ -98,8 +107,7 @@ def functions(p: dict, first) -> tuple[ca.Function, ca.Function]:
     slope = ca.dot(l_xu, ca.vertcat(dx[:, :N], du)) + ca.dot(lN_x, dx[:, N])
     ds_s = _total([m * d / s for g, st in zip(groups, steps, strict=True)
                    for m, d, s in ((g.ml, st[0], g.sl), (g.mh, st[1], g.su))])
-    error = ca.vertcat(p["residuals"][0], p["residuals"][1], _largest_product(groups, mu),
-                       _largest_product(groups, 0))
+    error = ca.vertcat(p["residuals"][0], p["residuals"][1], *_products(groups))
     merit = ca.vertcat(p["cost"], _log_barrier(groups), _theta(base[2], base[5], groups),
                        slope, ds_s)
     dD = [ca.densify(ca.vertcat(*st)) for st in steps]
@@ -193,19 +201,20 @@ def solve(ip, X, U, P, pt, packed: dict, *, tol: float, tol_dual: float,
         point = [X, U, *data[0], lam, nu, Ds, Dt, *data[1]]
         out, index = _direction(ip, point, index, mu)
         err, merit = out["error"].full().ravel(), out["merit"].full().ravel()
-        res = {"primal": err[0], "dual": err[1], "complementarity": err[3]}
+        res = {"primal": err[0], "dual": err[1], "complementarity": err[2]}
         cost = float(merit[0])
         finite = bool(np.isfinite(err).all() and np.isfinite(merit).all())
         converged = (finite and err[0] <= tol and err[1] <= tol_dual
-                     and err[3] <= tol_complementarity)
+                     and err[2] <= tol_complementarity)
         if log is not None:
             log.append(res | {"mu": mu})
         if converged or not finite or it == max_iter or not np.isfinite(float(out["finite"])):
             break
-        while max(err[:3]) <= _KAPPA_EPS * mu and mu > mu_min:  # the barrier problem is solved
-            mu, filt = max(mu_min, min(0.2 * mu, mu ** 1.5)), None
+        smaller = _next_mu(err, mu, mu_min)
+        if smaller != mu:               # the barrier problem is solved: a new direction
+            mu, filt = smaller, None
             out, index = _direction(ip, point, index, mu)
-            err, merit = out["error"].full().ravel(), out["merit"].full().ravel()
+            merit = out["merit"].full().ravel()
         filt = filt or _Filter(merit[2])
         alpha = filt.step(ip, point, out, merit, mu)
         if alpha is None:       # IPOPT would restore feasibility here: the caller falls back
@@ -219,6 +228,14 @@ def solve(ip, X, U, P, pt, packed: dict, *, tol: float, tol_dual: float,
     return {"X": X.full(), "U": U.full(), "lam": lam.full(), "nu": nu.full().ravel(),
             "Ds": Ds.full(), "Dt": Dt.full().ravel(), "converged": converged, "iterations": it,
             "cost": cost, "residuals": res, "mu": mu, "finite": finite}
+
+
+def _next_mu(err, mu: float, mu_min: float) -> float:
+    """mu after as many decreases as the barrier error allows (``err``: primal, dual, largest
+    and smallest s z, which give the complementarity error ``max |s z - mu|`` for any mu)."""
+    while mu > mu_min and max(err[0], err[1], err[2] - mu, mu - err[3]) <= _KAPPA_EPS * mu:
+        mu = max(mu_min, min(_KAPPA_MU * mu, mu ** _THETA_MU))
+    return mu
 
 
 def _direction(ip, point, index: int, mu: float):
