@@ -16,9 +16,11 @@ the optimum each iteration here is instead
 * mu falls (``mu <- max(mu_min, min(0.2 mu, mu^1.5))``, as many times as the test allows)
   once the barrier problem's error is below ``kappa mu``, and the filter starts again; bound
   duals stay within ``[mu / (k s), k mu / s]`` (k = 1e10). IPOPT's kappa is 10; here it is
-  1000, which solves each barrier problem more loosely (measured on the 50 study tasks, N = 40:
-  10, 100, 1000 converge on 39, 42, 41 of IPOPT's 45 in 56, 44, 38 s; the paper's task takes 43,
-  28, 18 iterations).
+  100, which solves each barrier problem more loosely (measured, N = 40, from the IK start: on
+  the report's 50 tasks, seed 2003, kappa = 10, 100, 1000 converge on 35, 35, 32 in 61, 54,
+  67 s including the failures, IPOPT on 41; on the 50 tasks of seed 0 on 39, 42, 41 of
+  IPOPT's 45; the paper's task takes 43, 28, 18 iterations: 1000 decreases mu while the
+  iterate is still infeasible, and then stalls near the bounds).
 
 As IPOPT: bounded state components start pushed inside their bounds, the bound duals at 1, the
 slacks at the distance to the bounds (at least 1e-2), mu at 0.1. A step that no step size makes
@@ -49,7 +51,7 @@ from symse3.ocp._interior_bounds import (
 #: Armijo's constant, the barrier error factor of a mu update (IPOPT's is 10: module docstring),
 #: the safeguard of the bound duals, IPOPT's bound push, the augmented weight of the terminal
 #: equalities.
-_ETA, _KAPPA_EPS, _KAPPA_SIGMA, _PUSH, RHO = 1e-4, 1e3, 1e10, 1e-2, 1e6
+_ETA, _KAPPA_EPS, _KAPPA_SIGMA, _PUSH, RHO = 1e-4, 1e2, 1e10, 1e-2, 1e6
 #: mu's update, ``max(mu_min, min(KAPPA_MU mu, mu ** THETA_MU))`` (IPOPT's defaults).
 _KAPPA_MU, _THETA_MU = 0.2, 1.5
 #: Regularisations of the Hessian tried in turn when a factorisation fails: from a cold start
@@ -91,8 +93,9 @@ def functions(p: dict, first) -> tuple[ca.Function, ca.Function]:
             -> (error, dx, du, lam_next, nu_next, dDs, dDt, alpha, merit, finite)
         merit(X, U, P, pt, Ds, Dt, Bs, Bt, dx, du, dDs, dDt, alpha) -> (l, B, theta)
 
-    ``error``: (primal, dual, largest and smallest s z of the bounded pairs); ``dDs``, ``dDt`` the steps of the
-    packed slacks and duals; ``alpha`` the fraction-to-boundary step sizes (primal, dual);
+    ``error``: (primal, dual, largest and smallest s z of the bounded pairs); ``dDs``,
+    ``dDt`` the steps of the packed slacks and duals; ``alpha`` the fraction-to-boundary step
+    sizes (primal, dual);
     ``merit``: (l, B, theta, grad l . d, sum ds / s) at the current point; ``finite`` a number
     that is finite unless the factorisation failed."""
     L, groups, base, mu = p["layout"], p["groups"], p["base"], p["mu"]

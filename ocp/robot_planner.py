@@ -16,19 +16,22 @@ kept from call to call and refined as in :func:`symse3.ocp.solve_robot_motion`.
 from __future__ import annotations
 
 import concurrent.futures
+import functools
 import threading
 import time
 
 import numpy as np
 
+from symse3 import metric as _metric
 from symse3._checks import check_real
+from symse3._threads import PerThread
 from symse3.ocp import robot as _robot
 from symse3.ocp._robot_model import RobotModel, point_functions
 from symse3.ocp.interior import InteriorPoint
 from symse3.ocp.reach import check_reach
 from symse3.ocp.spline import _as_metric, _check_N
 
-__all__ = ["RobotPlanner"]
+__all__ = ["RobotPlanner", "cold_planner"]
 
 #: The complementarity of the interior point's duals at a warm start (from the previous
 #: solution, or from IPOPT's multipliers). Measured on the paper robot: 1e-6 took 4-5
@@ -248,3 +251,14 @@ class RobotPlanner:
         self._last = (motion, duals)
         return motion
 
+
+def cold_planner(robot, N: int, M_bytes: bytes, limits: bool, eps: float) -> RobotPlanner:
+    """This thread's ``RobotPlanner(cold="interior-point")`` for the problem (the cold solves
+    of :func:`symse3.ocp.solve_robot_motion` with ``solver="interior-point"``)."""
+    return _cold_planners(robot, N, M_bytes, limits, eps).get()
+
+
+@functools.cache
+def _cold_planners(robot, N, M_bytes, limits, eps) -> PerThread:
+    metric = _metric.Metric(np.frombuffer(M_bytes).reshape(6, 6))
+    return PerThread(lambda: RobotPlanner(robot, N, metric, limits, eps, cold="interior-point"))
