@@ -244,7 +244,7 @@ def check_start(robot, q0, dq0, limits: bool) -> None:
 def solve_robot_motion(robot, q0, gf, T: float, *, N: int = 60, Xf=None, dq0=None, metric=None,
                        limits: bool = True, regularization: float = REGULARIZATION,
                        warm_start: RobotMotion | None = None,
-                       options: dict | None = None, solver: str = "ipopt") -> RobotMotion:
+                       options: dict | None = None) -> RobotMotion:
     """The joint trajectory whose end-effector curve minimises the paper's J (Section 3.1,
     eq. 8, with the regularisation of the module docstring), from the joint state (q0, dq0) at
     t = 0 to the end-effector pose gf with body twist Xf at t = T, within the joint limits.
@@ -278,13 +278,6 @@ def solve_robot_motion(robot, q0, gf, T: float, *, N: int = 60, Xf=None, dq0=Non
         limits.
     options : dict, optional
         Extra nlpsol/IPOPT options.
-    solver : {"ipopt", "interior-point"}
-        "interior-point": a cold solve (no ``warm_start``, no ``options``) by the structured
-        interior point with IPOPT's globalisation (:class:`~symse3.ocp.RobotPlanner` with
-        ``cold="interior-point"``, one per thread and problem), IPOPT taking over when it does
-        not converge; ``stats["solver"]`` says which solved it. About 3x faster on the paper's
-        task, and a local optimum like IPOPT's, on some tasks another one (docs/ocp.md).
-
     Returns
     -------
     RobotMotion
@@ -321,15 +314,7 @@ def solve_robot_motion(robot, q0, gf, T: float, *, N: int = 60, Xf=None, dq0=Non
     check_reach(robot, gf, limits)
     if options is not None and not isinstance(options, dict):
         raise ValueError(f"options: expected a dict of IPOPT options, got {options!r}")
-    if solver not in ("ipopt", "interior-point"):
-        raise ValueError(f"solver: expected 'ipopt' or 'interior-point', got {solver!r}")
     M_bytes = np.ascontiguousarray(metric.M, dtype=float).tobytes()
-    if solver == "interior-point" and warm_start is None and not options:
-        from symse3.ocp.robot_planner import cold_planner  # (it imports this module)
-
-        planner = cold_planner(robot, N, M_bytes, bool(limits), eps)
-        planner.reset()
-        return planner.solve(q0, gf, T, Xf=Xf, dq0=dq0)
     with concurrent.futures.ThreadPoolExecutor(1) as pool:
         # a cold start's guess (the IK along a De Casteljau cubic) is made while the NLP is
         # built: a new robot's compilers run at once

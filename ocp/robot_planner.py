@@ -9,29 +9,26 @@ warm-started from the previous solution and its multipliers. The first call goes
 (:func:`symse3.ocp.solve_robot_motion`), whose multipliers then start the next call, or, with
 ``cold="interior-point"``, through the same interior point from IPOPT's guess and with IPOPT's
 globalisation (:mod:`symse3.ocp._cold_start`); any call the interior point does not finish goes
-through IPOPT. The torque tightenings between check points are
-kept from call to call and refined as in :func:`symse3.ocp.solve_robot_motion`.
+through IPOPT. The torque tightenings between check points are kept from call to call and
+refined as in :func:`symse3.ocp.solve_robot_motion`.
 """
 
 from __future__ import annotations
 
 import concurrent.futures
-import functools
 import threading
 import time
 
 import numpy as np
 
-from symse3 import metric as _metric
 from symse3._checks import check_real
-from symse3._threads import PerThread
 from symse3.ocp import robot as _robot
 from symse3.ocp._robot_model import RobotModel, point_functions
 from symse3.ocp.interior import InteriorPoint
 from symse3.ocp.reach import check_reach
 from symse3.ocp.spline import _as_metric, _check_N
 
-__all__ = ["RobotPlanner", "cold_planner"]
+__all__ = ["RobotPlanner"]
 
 #: The complementarity of the interior point's duals at a warm start (from the previous
 #: solution, or from IPOPT's multipliers). Measured on the paper robot: 1e-6 took 4-5
@@ -67,7 +64,8 @@ class RobotPlanner:
         (:func:`~symse3.ocp.solve_robot_motion`, the default) or by the interior point from the
         same guess with IPOPT's globalisation (:mod:`symse3.ocp._cold_start`; it waits for the
         interior point's build), IPOPT taking over when it does not converge. Both reach a
-        local optimum; on the study's 50 tasks the same one on 32 of the 39 that both solve.
+        local optimum: on the report's 50 study tasks it converges on 35 of the 41 that IPOPT
+        solves from that guess, on 32 to the same one (docs/ocp.md).
     specialised : bool
         How the interior point is compiled. False (default): its stage kernels once per robot
         and metric, for every N (in the background during the first call; with an empty cache
@@ -251,14 +249,3 @@ class RobotPlanner:
         self._last = (motion, duals)
         return motion
 
-
-def cold_planner(robot, N: int, M_bytes: bytes, limits: bool, eps: float) -> RobotPlanner:
-    """This thread's ``RobotPlanner(cold="interior-point")`` for the problem (the cold solves
-    of :func:`symse3.ocp.solve_robot_motion` with ``solver="interior-point"``)."""
-    return _cold_planners(robot, N, M_bytes, limits, eps).get()
-
-
-@functools.cache
-def _cold_planners(robot, N, M_bytes, limits, eps) -> PerThread:
-    metric = _metric.Metric(np.frombuffer(M_bytes).reshape(6, 6))
-    return PerThread(lambda: RobotPlanner(robot, N, metric, limits, eps, cold="interior-point"))

@@ -201,11 +201,9 @@ def test_a_cold_interior_point_reaches_ipopts_optimum(tight, task):
     assert np.abs(X[0] - task[1]).max() < 1e-8
     with pytest.raises(ValueError, match="cold"):
         RobotPlanner(tight, N=24, cold="fatrop")
-    # solve_robot_motion's cold solve by the interior point is the same call
-    same = solve_robot_motion(tight, Q0, task[0], T, N=24, Xf=task[1], solver="interior-point")
-    assert same.stats["solver"] == "interior-point" and abs(same.J - cold.J) <= 1e-12 * cold.J
-    with pytest.raises(ValueError, match="solver"):
-        solve_robot_motion(tight, Q0, task[0], T, N=24, solver="fatrop")
+    planner.reset()                                   # a cold call again: the same motion
+    again = planner.solve(Q0, task[0], T, Xf=task[1])
+    assert again.stats["solver"] == "interior-point" and abs(again.J - cold.J) <= 1e-12 * cold.J
 
 
 def test_a_cold_interior_point_that_finds_no_step_falls_back_to_ipopt(tight, task,
