@@ -278,6 +278,7 @@ def solve_robot_motion(robot, q0, gf, T: float, *, N: int = 60, Xf=None, dq0=Non
         limits.
     options : dict, optional
         Extra nlpsol/IPOPT options.
+
     Returns
     -------
     RobotMotion
