@@ -23,9 +23,10 @@ the optimum each iteration here is instead
   iterate is still infeasible, and then stalls near the bounds).
 
 As IPOPT: bounded state components start pushed inside their bounds, the bound duals at 1, the
-slacks at the distance to the bounds (at least 1e-2), mu at 0.1. A step that no step size makes
-acceptable (IPOPT would start its restoration phase) ends the call unconverged: the caller falls
-back to IPOPT. The terminal equalities' augmented term (:mod:`symse3.ocp.riccati`) is
+slacks at the distance to the bounds (at least 1e-2), mu at 0.1. Where the filter accepts no
+step size, the direction is taken again with more regularisation (twice); then, where IPOPT
+would start its restoration phase, the call ends unconverged and the caller falls back to
+IPOPT. The terminal equalities' augmented term (:mod:`symse3.ocp.riccati`) is
 ``rho = 1e6`` here (measured on the 50 study tasks: 1e2 let the Riccati recursion fail along
 the constrained directions far from the optimum, where the Hessian is indefinite).
 
@@ -57,6 +58,10 @@ _KAPPA_MU, _THETA_MU = 0.2, 1.5
 #: Regularisations of the Hessian tried in turn when a factorisation fails: from a cold start
 #: they reach much further than for a warm re-solve.
 _DELTAS = (0.0, *(10.0 ** k for k in range(-8, 5)))
+#: Where the filter accepts no step, the direction again with 10^4 times the regularisation,
+#: this many times (a shorter, more gradient-like step: on the report's 50 tasks 38 converge
+#: instead of 35; 4 retries converge on no more).
+_RETRIES = 2
 _DIRECTION = ("error", "dx", "du", "lam_next", "nu_next", "dDs", "dDt", "alpha", "merit",
               "finite")
 
@@ -220,6 +225,12 @@ def solve(ip, X, U, P, pt, packed: dict, *, tol: float, tol_dual: float,
             merit = out["merit"].full().ravel()
         filt = filt or _Filter(merit[2])
         alpha = filt.step(ip, point, out, merit, mu)
+        for _ in range(_RETRIES if alpha is None else 0):  # a shorter, more gradient-like step
+            out, index = _direction(ip, point, min(index + 4, len(_DELTAS) - 1), mu)
+            merit = out["merit"].full().ravel()
+            alpha = filt.step(ip, point, out, merit, mu)
+            if alpha is not None:
+                break
         if alpha is None:       # IPOPT would restore feasibility here: the caller falls back
             break
         ad = float(out["alpha"][1])
