@@ -27,9 +27,9 @@ slacks at the distance to the bounds (at least 1e-2), mu at 0.1. Where the filte
 step size, the direction is taken again with more regularisation (twice); then, where IPOPT
 would start its restoration phase, the call ends unconverged and the caller falls back to
 IPOPT. The terminal equalities' augmented term (:mod:`symse3.ocp.riccati`) is
-``rho = 1e6`` here (measured on the 50 tasks of seed 0: with 1e2 the Riccati recursion failed
-along the constrained directions far from the optimum, where the Hessian is indefinite, on 3
-more of them).
+``rho = 1e6`` here: with 1e2 the Riccati recursion fails more often along the constrained
+directions far from the optimum, where the Hessian is indefinite (on the first 20 tasks of
+seed 0, 15 converged with 1e2, 17 with 1e4 or 1e6).
 
 Each iteration is two casadi.Functions on the stage kernels: the direction (with the errors and
 the merit terms at the current point) and the merit at a trial point; Python keeps the scalars
