@@ -218,6 +218,31 @@ def test_a_cold_interior_point_that_finds_no_step_falls_back_to_ipopt(tight, tas
     assert motion.stats["solver"] == "ipopt" and motion.stats["success"]
 
 
+def test_the_cold_start_pushes_bounded_states_inside_and_lowers_mu_when_allowed():
+    """IPOPT's bound push (by 1e-2 max(1, |bound|), at most 1e-2 of the interval, nothing for a
+    free side) and the barrier test of the cold start (mu falls only while the barrier error
+    is below kappa mu, down to mu_min)."""
+    from symse3.ocp import _cold_start
+
+    lo, hi = np.array([0.0, -np.inf, -300.0, 1.0]), np.array([1.0, 2.0, np.inf, 1.001])
+    v = np.array([0.0, 5.0, -400.0, 1.0])
+    out = _cold_start.pushed(v, lo, hi)
+    assert np.allclose(out, [0.01, 2.0 - 0.02, -300.0 + 3.0, 1.0 + 1e-5])
+    inside = np.array([0.5, 0.0, 0.0, 1.0005])
+    assert np.array_equal(_cold_start.pushed(inside, lo, hi), inside)
+    kappa, mu = _cold_start._KAPPA_EPS, 0.1
+    # err: (primal, dual, largest s z, smallest s z)
+    assert _cold_start._next_mu([2 * kappa * mu, 0.0, mu, mu], mu, 1e-12) == mu
+    # an error of 0.5 kappa mu allows a decrease from mu (to 0.2 mu), not one from there
+    assert _cold_start._next_mu([0.5 * kappa * mu, 0.0, mu, mu], mu, 1e-12) == \
+        pytest.approx(0.2 * mu)
+    # the complementarity error counts: with every s z at mu, mu falls until |s z - mu'| is
+    # above kappa mu'
+    lowered = _cold_start._next_mu([0.0, 0.0, mu, mu], mu, 1e-12)
+    assert lowered < mu and mu - lowered > kappa * lowered
+    assert _cold_start._next_mu([0.0, 0.0, 0.0, 0.0], mu, 1e-12) == 1e-12     # to mu_min
+
+
 def test_nan_probes_are_not_folded_away(planner, task):
     """The iteration's finiteness probes carry a NaN (CasADi folds ``0 * x`` and ``x - x`` to 0
     when a graph is built, so a product with zero cannot): a NaN point reads as not finite."""
