@@ -197,34 +197,29 @@ class RobotPlanner:
                              zt=np.r_[lam_g[L.terminal_rows()[12:]], node[:, -1]])
 
     def _warm_start(self, q0, dq0):
-        """The previous solution, moved to the new start, with its duals (None: IPOPT's)."""
+        """The previous solution moved to the new start, its duals (None: IPOPT's) and its
+        torque tightenings."""
         last, duals = self._last
         n = self.robot.nq
         X = np.hstack([last.q, last.dq, last.ddq]).T.copy(order="F")
         X[:n, 0], X[n:2 * n, 0] = q0, dq0
         return (X, last.jerk.T.copy(order="F"), duals, last.stats["margin_hi"].copy(),
-                last.stats["margin_lo"].copy(), None)
-
-    def _cold_start(self, q0, dq0, gf, Xf, T):
-        """The first round from the cold guess of :func:`~symse3.ocp.solve_robot_motion` (None
-        when it does not converge)."""
-        L, n = self.ip.layout, self.robot.nq
-        hi, lo = (np.zeros((len(_robot.CHECKS) * L.N + 1, n)) for _ in range(2))
-        _, x, jerk = _robot._initial_guess(self.robot, q0, dq0, gf, Xf, T, L.N)
-        P, pt, bounds = self._problem_data(q0, dq0, gf, Xf, T, hi, lo)
-        out = self.ip.solve_cold(x.T, jerk.T, P, pt, *bounds, tol=self.tol)
-        return (out["X"], out["U"], out["duals"], hi, lo, out) if out["converged"] else None
+                last.stats["margin_lo"].copy())
 
     def _interior(self, q0, dq0, gf, Xf, T):
         t0 = time.perf_counter()
-        start = (self._warm_start(q0, dq0) if self._last is not None
-                 else self._cold_start(q0, dq0, gf, Xf, T))
-        if start is None:
-            return None
-        X, U, duals, hi, lo, out = start
-        P, pt, bounds = self._problem_data(q0, dq0, gf, Xf, T, hi, lo)
-        if duals is None:
-            duals = self._duals_from_ipopt(self._last[0], X, U, P, pt, bounds)
+        out = None
+        if self._last is not None:
+            X, U, duals, hi, lo = self._warm_start(q0, dq0)
+            P, pt, bounds = self._problem_data(q0, dq0, gf, Xf, T, hi, lo)
+            if duals is None:
+                duals = self._duals_from_ipopt(self._last[0], X, U, P, pt, bounds)
+        else:   # the first round from the cold guess of solve_robot_motion, no tightenings
+            hi, lo = (np.zeros((len(_robot.CHECKS) * self.N + 1, self.robot.nq))
+                      for _ in range(2))
+            P, pt, bounds = self._problem_data(q0, dq0, gf, Xf, T, hi, lo)
+            _, x, jerk = _robot._initial_guess(self.robot, q0, dq0, gf, Xf, T, self.N)
+            out = self.ip.solve_cold(x.T, jerk.T, P, pt, *bounds, tol=self.tol)
         iterations, rounds = 0, 0
         times = np.linspace(0.0, T, self.N + 1)
         for rounds in range(1, _robot._ROUNDS + 1):  # noqa: B007 (reported)
