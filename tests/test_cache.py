@@ -124,6 +124,18 @@ def _hold_lock(folder: Path) -> subprocess.Popen:
     return holder
 
 
+def _partial_outputs(cache: Path) -> list[Path]:
+    """The temporaries in which the fake compiler has written its partial output."""
+    out = []
+    for tmp in cache.rglob("*.tmp"):
+        try:
+            if tmp.read_text() == "partial\n":
+                out.append(tmp)
+        except OSError:         # renamed meanwhile
+            pass
+    return out
+
+
 def test_temporaries_of_interrupted_builds_are_removed(tmp_path):
     """kill -9 in the middle of a compile leaves the compiler's output behind; the next build
     removes it. A build in progress elsewhere is left alone, whatever its temporaries are
@@ -135,7 +147,8 @@ def test_temporaries_of_interrupted_builds_are_removed(tmp_path):
                              env={**os.environ, "SYMSE3_CACHE": str(cache), "CC": str(slow_cc)},
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 120
-    while not list(cache.rglob("*.tmp")) and time.monotonic() < deadline:
+    # the compiler's output: the sources are staged under .tmp names too, but renamed at once
+    while not _partial_outputs(cache) and time.monotonic() < deadline:
         time.sleep(0.1)
     os.killpg(child.pid, signal.SIGKILL)
     child.wait()
