@@ -41,6 +41,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from symse3.ocp import riccati
 from symse3.ocp._interior_bounds import (
     _Group,
     _pack_bounds,
@@ -59,12 +60,15 @@ _KAPPA_MU, _THETA_MU = 0.2, 1.5
 #: Regularisations of the Hessian tried in turn when a factorisation fails: from a cold start
 #: they reach much further than for a warm re-solve.
 _DELTAS = (0.0, *(10.0 ** k for k in range(-8, 5)))
+_FIRST_DELTA = _DELTAS.index(1e-4)
 #: Where the filter accepts no step, the direction again with 10^4 times the regularisation,
 #: this many times (a shorter, more gradient-like step: on the report's 50 tasks 38 converge
 #: instead of 35; 4 retries converge on no more).
 _RETRIES = 2
 _DIRECTION = ("error", "dx", "du", "lam_next", "nu_next", "dDs", "dDt", "alpha", "merit",
               "finite")
+_OUTPUTS = (*_DIRECTION, *riccati.FACTORS)
+_STEP = ("dx", "du", "lam_next", "nu_next", "dDs", "dDt")
 
 
 # ----------------------------------------------------------------------------- functions
@@ -91,26 +95,46 @@ def _products(groups) -> tuple[ca.MX, ca.MX]:
     return largest, smallest
 
 
-def functions(p: dict, first) -> tuple[ca.Function, ca.Function]:
-    """The direction and merit functions from the pieces of :func:`symse3.ocp.interior._iteration`
-    (``p``: its symbols and expressions) and its step function ``first``::
+def functions(p: dict, first, again) -> tuple[ca.Function, ...]:
+    """The direction, merit, redirection and step functions from the pieces of
+    :func:`symse3.ocp.interior._iteration` (``p``: its symbols and expressions) and its step
+    functions ``first`` (with the factorisation) and ``again`` (a re-solve with it)::
 
         direction(X, U, P, pt, lam, nu, Ds, Dt, Bs, Bt, free, rho, delta, mu)
-            -> (error, dx, du, lam_next, nu_next, dDs, dDt, alpha, merit, finite)
+            -> (error, dx, du, lam_next, nu_next, dDs, dDt, alpha, merit, finite, *FACTORS)
         merit(X, U, P, pt, Ds, Dt, Bs, Bt, dx, du, dDs, dDt, alpha) -> (l, B, theta)
+        redirection(X, ..., mu, *FACTORS) -> (error, ..., finite)
+        step(X, U, lam, nu, Ds, Dt, Bs, Bt, dx, ..., dDt, alpha, alpha_dual, mu)
+            -> the next (X, U, lam, nu, Ds, Dt)
 
     ``error``: (primal, dual, largest and smallest s z of the bounded pairs); ``dDs``,
     ``dDt`` the steps of the packed slacks and duals; ``alpha`` the fraction-to-boundary step
-    sizes (primal, dual);
-    ``merit``: (l, B, theta, grad l . d, sum ds / s) at the current point; ``finite`` a number
-    that is finite unless the factorisation failed."""
+    sizes (primal, dual); ``merit``: (l, B, theta, grad l . d, sum ds / s) at the current
+    point; ``finite`` a number that is finite unless the factorisation failed.
+    ``redirection`` is the direction for another mu with the factorisation of ``direction``
+    (the barrier's Sigma does not depend on mu): no Hessians, no factorisation."""
     L, groups, base, mu = p["layout"], p["groups"], p["base"], p["mu"]
-    N = L.N
-    out = first(p["H"], *base[:3], p["HN"], *base[3:], p["Js"], groups[0].sigma(),
-                groups[0].gamma(mu, mu), p["Jt"], groups[1].sigma(), groups[1].gamma(mu, mu),
-                p["free"], p["rho"], p["delta"])
-    dx, du, lam_n, nu_n = out[:4]
-    steps = [g.steps(dc, mu, mu) for g, dc in zip(groups, out[4:6], strict=True)]
+    sides = [p["Js"], groups[0].gamma(mu, mu), p["Jt"], groups[1].gamma(mu, mu), p["free"],
+             p["rho"]]
+    out = first(p["H"], *base[:3], p["HN"], *base[3:], sides[0], groups[0].sigma(), sides[1],
+                sides[2], groups[1].sigma(), *sides[3:], p["delta"])
+    names_in = p["names"][:-1] + ["mu"]
+    direction = ca.Function(f"ip_direction_{L.nx}_{L.nu}_{L.N}", p["inputs"],
+                            [*_outputs(p, out[:6], mu), *out[6:]], names_in,
+                            [*_DIRECTION, *riccati.FACTORS])
+    factors = [ca.MX.sym(n, first.sparsity_out(6 + i)) for i, n in enumerate(riccati.FACTORS)]
+    redirection = ca.Function(f"ip_redirection_{L.nx}_{L.nu}_{L.N}", p["inputs"] + factors,
+                              _outputs(p, again(*base, *sides, *factors), mu),
+                              names_in + list(riccati.FACTORS), list(_DIRECTION))
+    return direction, _merit_function(p), redirection, _step_function(p)
+
+
+def _outputs(p, step, mu) -> list:
+    """The direction's outputs (:data:`_DIRECTION`) from the Newton step ``step`` (dx, du,
+    lam, nu, and the changes of the rows) of the barrier problem mu."""
+    N, base, groups = p["layout"].N, p["base"], p["groups"]
+    dx, du, lam_n, nu_n = step[:4]
+    steps = [g.steps(dc, mu, mu) for g, dc in zip(groups, step[4:6], strict=True)]
     ap, ad = _step_sizes(groups, steps, ca.fmax(0.99, 1 - mu))
     l_xu, lN_x = base[0], base[3]
     slope = ca.dot(l_xu, ca.vertcat(dx[:, :N], du)) + ca.dot(lN_x, dx[:, N])
@@ -120,12 +144,35 @@ def functions(p: dict, first) -> tuple[ca.Function, ca.Function]:
     merit = ca.vertcat(p["cost"], _log_barrier(groups), _theta(base[2], base[5], groups),
                        slope, ds_s)
     dD = [ca.densify(ca.vertcat(*st)) for st in steps]
-    direction = ca.Function(
-        f"ip_direction_{L.nx}_{L.nu}_{N}", p["inputs"],
-        [error, dx, du, lam_n, nu_n, dD[0], dD[1], ca.vertcat(ap, ad), merit,
-         _probe([dx, du, lam_n, nu_n, *dD, ap, ad])],
-        p["names"][:-1] + ["mu"], list(_DIRECTION))
-    return direction, _merit_function(p)
+    return [error, dx, du, lam_n, nu_n, dD[0], dD[1], ca.vertcat(ap, ad), merit,
+            _probe([dx, du, lam_n, nu_n, *dD, ap, ad])]
+
+
+def _step_function(p: dict) -> ca.Function:
+    """The point after a step: X, U, lam and nu by alpha towards the direction's, the slacks
+    by alpha and their duals by the dual step size, every bounded dual z kept within
+    ``[mu / (k s), k mu / s]``."""
+    X, U, _, _, lam, nu, Ds, Dt, Bs, Bt = p["inputs"][:10]
+    L, sym = p["layout"], ca.MX.sym
+    dx, du, lam_n, nu_n = sym("dx", *X.shape), sym("du", *U.shape), sym("lam_next", *lam.shape), \
+        sym("nu_next", *nu.shape)
+    dDs, dDt, ap, ad, mu = sym("dDs", *Ds.shape), sym("dDt", *Dt.shape), sym("alpha"), \
+        sym("alpha_dual"), sym("mu")
+    moved = []
+    for D, dD, B, m in ((Ds, dDs, Bs, p["m_s"]), (Dt, dDt, Bt, p["m_t"])):
+        s = D[:2 * m, :] + ap * dD[:2 * m, :]
+        z = D[2 * m:, :] + ad * dD[2 * m:, :]
+        bounded = B[2 * m:, :]                  # (has lo, has hi): the rows of (z_l, z_u)
+        clipped = ca.fmin(ca.fmax(z, mu / (_KAPPA_SIGMA * s)), _KAPPA_SIGMA * mu / s)
+        moved.append(ca.vertcat(s, bounded * clipped + (1 - bounded) * z))
+    return ca.Function(f"ip_step_{L.nx}_{L.nu}_{L.N}",
+                       [X, U, lam, nu, Ds, Dt, Bs, Bt, dx, du, lam_n, nu_n, dDs, dDt, ap, ad,
+                        mu],
+                       [X + ap * dx, U + ap * du, lam + ap * (lam_n - lam), nu + ap * (nu_n - nu),
+                        *moved],
+                       ["X", "U", "lam", "nu", "Ds", "Dt", "Bs", "Bt", "dx", "du", "lam_next",
+                        "nu_next", "dDs", "dDt", "alpha", "alpha_dual", "mu"],
+                       ["X_next", "U_next", "lam_after", "nu_after", "Ds_next", "Dt_next"])
 
 
 def _merit_function(p: dict) -> ca.Function:
@@ -198,12 +245,11 @@ def solve(ip, X, U, P, pt, packed: dict, *, tol: float, tol_dual: float,
     """The iterations of the module docstring from :func:`start`; returns X, U, the packed
     ``lam, nu, Ds, Dt``, ``converged``, ``iterations``, ``cost``, ``residuals``, ``mu``,
     ``finite``. The iterate stays in CasADi matrices (numpy conversions would cost more than
-    the updates)."""
+    the updates, which are a casadi.Function too)."""
     X, U, lam, nu, Ds, Dt = (ca.DM(np.asarray(a, dtype=float)) for a in (
         X, U, packed["lam"], packed["nu"], packed["Ds"], packed["Dt"]))
     data = [ca.DM(P), ca.DM(pt)], [ca.DM(packed["Bs"]), ca.DM(packed["Bt"]), ca.DM(ip.free),
                                    ca.DM(RHO)]
-    bounded = [_bounded(packed[k], m) for k, m in (("Bs", ip.m_s), ("Bt", ip.m_t))]
     mu, index, filt, mu_min = mu0, 0, None, tol_complementarity / 10
     converged, finite, it, res, cost = False, True, 0, {}, np.nan
     for it in range(max_iter + 1):  # noqa: B007 (reported)
@@ -220,9 +266,11 @@ def solve(ip, X, U, P, pt, packed: dict, *, tol: float, tol_dual: float,
         if converged or not finite or it == max_iter or not np.isfinite(float(out["finite"])):
             break
         smaller = _next_mu(err, mu, mu_min)
-        if smaller != mu:               # the barrier problem is solved: a new direction
+        if smaller != mu:   # the barrier problem is solved: the step for the new mu
             mu, filt = smaller, None
-            out, index = _direction(ip, point, index, mu)
+            out = _redirected(ip, point, out, mu)
+            if not np.isfinite(float(out["finite"])):
+                out, index = _direction(ip, point, index, mu)
             merit = out["merit"].full().ravel()
         filt = filt or _Filter(merit[2])
         alpha = filt.step(ip, point, out, merit, mu)
@@ -234,12 +282,9 @@ def solve(ip, X, U, P, pt, packed: dict, *, tol: float, tol_dual: float,
                 break
         if alpha is None:       # IPOPT would restore feasibility here: the caller falls back
             break
-        ad = float(out["alpha"][1])
-        X, U = X + alpha * out["dx"], U + alpha * out["du"]
-        lam = lam + alpha * (out["lam_next"] - lam)
-        nu = nu + alpha * (out["nu_next"] - nu)
-        Ds = _moved(Ds, out["dDs"], alpha, ad, bounded[0], ip.m_s, mu)
-        Dt = _moved(Dt, out["dDt"], alpha, ad, bounded[1], ip.m_t, mu)
+        X, U, lam, nu, Ds, Dt = ip._step_dm(
+            [X, U, lam, nu, Ds, Dt, *data[1][:2], *(out[k] for k in _STEP), alpha,
+             out["alpha"][1], mu])
     return {"X": X.full(), "U": U.full(), "lam": lam.full(), "nu": nu.full().ravel(),
             "Ds": Ds.full(), "Dt": Dt.full().ravel(), "converged": converged, "iterations": it,
             "cost": cost, "residuals": res, "mu": mu, "finite": finite}
@@ -254,28 +299,23 @@ def _next_mu(err, mu: float, mu_min: float) -> float:
 
 
 def _direction(ip, point, index: int, mu: float):
-    """The direction with the smallest regularisation of :data:`_DELTAS`, from ``index - 1``
-    on, whose factorisation succeeds; (outputs, index)."""
-    for i in range(max(index - 1, 0), len(_DELTAS)):
-        out = dict(zip(_DIRECTION, ip._direction_dm(point + [_DELTAS[i], mu]), strict=True))
-        if np.isfinite(float(out["finite"])):
+    """The direction with a regularisation of :data:`_DELTAS` whose factorisation succeeds,
+    tried from ``index - 1`` (a tenth of the last) and raised as IPOPT first raises it: from 0
+    to 1e-4, then a hundredfold at a time (each failure costs a whole direction; on the
+    report's 50 tasks this takes 40 s where tenfold steps take 52 s); (outputs, index)."""
+    i, last = max(index - 1, 0), len(_DELTAS) - 1
+    while True:
+        out = dict(zip(_OUTPUTS, ip._direction_dm(point + [_DELTAS[i], mu]), strict=True))
+        if np.isfinite(float(out["finite"])) or i == last:
             return out, i
-    return out, len(_DELTAS) - 1
+        i = min(last, max(i + 2, _FIRST_DELTA))
 
 
-def _bounded(B, m: int) -> ca.DM:
-    """1 for the bounded (z_l, z_u) rows of packed bounds B (lo, hi, has lo, has hi)."""
-    B = np.reshape(B, (4 * m, -1))
-    return ca.DM(np.concatenate([B[2 * m:3 * m], B[3 * m:]], axis=0) > 0)
-
-
-def _moved(D, dD, alpha: float, ad: float, bounded, m: int, mu: float) -> ca.DM:
-    """The packed (s_l, s_u, z_l, z_u) after the step (slacks by alpha, duals by ad), every
-    bounded z within [mu / (k s), k mu / s]."""
-    s = D[:2 * m, :] + alpha * dD[:2 * m, :]
-    z = D[2 * m:, :] + ad * dD[2 * m:, :]
-    clipped = ca.fmin(ca.fmax(z, mu / (_KAPPA_SIGMA * s)), _KAPPA_SIGMA * mu / s)
-    return ca.vertcat(s, bounded * clipped + (1 - bounded) * z)
+def _redirected(ip, point, out, mu: float):
+    """The direction with ``out``'s factorisation for the barrier problem mu."""
+    factors = {k: out[k] for k in riccati.FACTORS}
+    step = ip._redirection_dm(point + [0.0, mu, *factors.values()])
+    return dict(zip(_DIRECTION, step, strict=True)) | factors
 
 
 class _Filter:
@@ -291,30 +331,42 @@ class _Filter:
     def acceptable(self, theta: float, phi: float) -> bool:
         return all(theta < t or phi < f for t, f in self.entries)
 
-    def step(self, ip, point, out, merit, mu: float) -> float | None:
+    def step(self, ip, point, out, merit, mu: float):
         """The accepted step size, or None (no trial point acceptable down to alpha_min)."""
         l0, B0, th0, slope, ds_s = merit
-        phi0, D = l0 + mu * B0, slope - mu * ds_s
+        self.reference = th0, l0 + mu * B0, slope - mu * ds_s
+        D = self.reference[2]
         gt, gp = self._GAMMA_THETA, self._GAMMA_PHI
         alpha_min = 1e-10
         if D < 0:
             alpha_min = min(gt, gp * th0 / -D,
                             self._DELTA * th0 ** self._S_THETA / (-D) ** self._S_PHI)
         alpha = float(out["alpha"].full().ravel()[0])
-        X, U, P, pt, _, _, Ds, Dt, Bs, Bt = point[:10]
-        step = [out[k] for k in ("dx", "du", "dDs", "dDt")]
         while alpha >= alpha_min:
-            l, B, th = (float(v) for v in ip._merit_dm([X, U, P, pt, Ds, Dt, Bs, Bt, *step,
-                                                       alpha]))
-            phi = l + mu * B
-            if np.isfinite(phi + th) and self.acceptable(th, phi):
-                switching = D < 0 and alpha * (-D) ** self._S_PHI > self._DELTA * th0 ** \
-                    self._S_THETA
-                if switching and th0 <= self.theta_min:
-                    if phi <= phi0 + _ETA * alpha * D:      # an f-type step: no filter entry
-                        return alpha
-                elif th <= (1 - gt) * th0 or phi <= phi0 - gp * th0:
-                    self.entries.append(((1 - gt) * th0, phi0 - gp * th0))
-                    return alpha
+            l, B, th = (float(v) for v in ip._merit_dm(_trial(point, out, alpha)))
+            if self._accepts(th, l + mu * B, alpha):
+                return alpha
             alpha *= 0.5
         return None
+
+    def _accepts(self, th: float, phi: float, alpha: float) -> bool:
+        """IPOPT's acceptance test of a trial point (theta, phi) at step size alpha (against
+        the current point's theta, phi and directional derivative D); an h-type step enters
+        the filter."""
+        th0, phi0, D = self.reference
+        if not (np.isfinite(phi + th) and self.acceptable(th, phi)):
+            return False
+        gt, gp = self._GAMMA_THETA, self._GAMMA_PHI
+        switching = D < 0 and alpha * (-D) ** self._S_PHI > self._DELTA * th0 ** self._S_THETA
+        if switching and th0 <= self.theta_min:
+            return phi <= phi0 + _ETA * alpha * D      # an f-type step: no filter entry
+        if th <= (1 - gt) * th0 or phi <= phi0 - gp * th0:
+            self.entries.append(((1 - gt) * th0, phi0 - gp * th0))
+            return True
+        return False
+
+
+def _trial(point, out, alpha: float) -> list:
+    """The arguments of the merit function: the point moved by alpha along out."""
+    X, U, P, pt, _, _, Ds, Dt, Bs, Bt = point[:10]
+    return [X, U, P, pt, Ds, Dt, Bs, Bt, *(out[k] for k in ("dx", "du", "dDs", "dDt")), alpha]

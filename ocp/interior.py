@@ -90,10 +90,12 @@ class InteriorPoint:
             iteration = _kernels.build(lambda compiled: _iteration(
                 model(True) if compiled and callable(model) else sketch, n_eq, self.sb,
                 self.tb), f"{name}_ip")
-        iteration, residuals, direction, merit = iteration
+        iteration, residuals, *cold = iteration
         self._iterate, self._iterate_dm = _kernels.numpy_function(iteration), iteration.call
         self._residuals_dm = residuals.call
-        self._direction_dm, self._merit_dm = direction.call, merit.call
+        # the cold start's (symse3.ocp._cold_start.functions)
+        self._direction_dm, self._merit_dm, self._redirection_dm, self._step_dm = (
+            f.call for f in cold)
 
     # -- duals ------------------------------------------------------------------------------
 
@@ -332,7 +334,7 @@ def _iteration(model: _stages.Model, n_eq: int, sb, tb) -> tuple[ca.Function, ca
          "Js": Js, "Jt": Jt, "free": free, "rho": rho, "delta": delta, "mu": mu_min,
          "residuals": residuals, "cost": cost, "inputs": inputs, "names": names_in, "sb": sb,
          "tb": tb, "n_eq": n_eq, "m_s": m_s, "m_t": m_t, "Ds": Ds, "Dt": Dt, "Bs": Bs,
-         "Bt": Bt}, first)
+         "Bt": Bt}, first, again)
     return (ca.Function(
         f"ip_iteration_{nx}_{L.nu}_{N}", inputs,
         [residuals, cost, cs, ct, X + ap * dx, U + ap * du, lam + ap * (lam_n - lam),

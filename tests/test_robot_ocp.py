@@ -218,6 +218,39 @@ def test_a_cold_interior_point_that_finds_no_step_falls_back_to_ipopt(tight, tas
     assert motion.stats["solver"] == "ipopt" and motion.stats["success"]
 
 
+def test_the_cold_start_reuses_its_factorisation_for_a_new_mu(tight, task):
+    """The redirection (the direction again with its factorisation, no new Hessians) is the
+    direction: for its own mu, and for another mu (the barrier's Sigma does not depend on
+    mu; a wrong right-hand side would differ at O(1))."""
+    from symse3.ocp import _cold_start
+    from symse3.ocp import robot as _robot
+
+    planner = RobotPlanner(tight, N=24, cold="interior-point")
+    ip, n, N = planner.ip, tight.nq, 24
+    z = np.zeros((len(_robot.CHECKS) * N + 1, n))
+    q0, dq0, gf, Xf, T_, _ = _robot._check_inputs(tight, Q0, task[0], T, task[1], None, 1e-2)
+    P, pt, bounds = planner._problem_data(q0, dq0, gf, Xf, T_, z, z)
+    _, x, jerk = _robot._initial_guess(tight, q0, dq0, gf, Xf, T_, N)
+    X, U, packed = _cold_start.start(ip, x.T, jerk.T, P, pt, *bounds, 0.1)
+    point = [ca.DM(a) for a in (X, U, P, pt, packed["lam"], packed["nu"], packed["Ds"],
+                                packed["Dt"], packed["Bs"], packed["Bt"], ip.free)] + \
+        [ca.DM(_cold_start.RHO)]
+
+    def close(a, b):
+        for k in ("dx", "du", "lam_next", "nu_next", "dDs", "dDt", "alpha", "merit"):
+            A, B = a[k].full(), b[k].full()
+            # (rounding: the re-solve's products come in another order, and rho is 1e6)
+            assert np.abs(A - B).max() <= 1e-8 * max(1.0, np.abs(B).max()), k
+
+    out, index = _cold_start._direction(ip, point, 0, 0.1)
+    assert np.isfinite(float(out["finite"]))
+    close(_cold_start._redirected(ip, point, out, 0.1), out)
+    other, same = _cold_start._direction(ip, point, index + 1, 0.02)
+    assert same == index                                # the same regularisation
+    close(_cold_start._redirected(ip, point, out, 0.02), other)
+    assert np.abs(other["dDs"].full() - out["dDs"].full()).max() > 1e-3
+
+
 def test_the_cold_start_pushes_bounded_states_inside_and_lowers_mu_when_allowed():
     """IPOPT's bound push (by 1e-2 max(1, |bound|), at most 1e-2 of the interval, nothing for a
     free side) and the barrier test of the cold start (mu falls only while the barrier error
