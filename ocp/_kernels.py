@@ -88,9 +88,11 @@ def build(builder, name: str):
         return builder(True)
 
 
-def numpy_function(f: ca.Function):
-    """A call of ``f`` (in CasADi's virtual machine) that takes and returns numpy arrays."""
+def numpy_function(f: ca.Function, keep=()):
+    """A call of ``f`` (in CasADi's virtual machine) that takes numpy arrays (or casadi.DM)
+    and returns numpy arrays, except the outputs of index in ``keep``: casadi.DM, to be passed
+    back to such a call (a numpy <-> DM conversion costs about 1 ms per 20,000 numbers)."""
     def call(*args):
-        return [np.array(v) for v in f.call(list(args))]
+        return [v if i in keep else np.array(v) for i, v in enumerate(f.call(list(args)))]
     call.function = f
     return call

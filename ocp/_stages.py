@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from symse3.ocp._kernels import kernel
 from symse3.ocp.spline import _assemble as _scatter
 
 #: The first-order stage blocks a Model returns (``nxu = nx + nu``): ``l`` (1, N) costs,
@@ -229,10 +230,11 @@ class SXModel(Model):
         self._terminal, self._terminal_h = terminal_blocks(terminal, L.nx, L.npt, L.nt)
 
     def stage(self, x, u, p) -> dict:
-        return dict(zip(STAGE_BLOCKS, self._stage.map(self.layout.N)(x, u, p), strict=True))
+        stage = kernel(self._stage).map(self.layout.N)
+        return dict(zip(STAGE_BLOCKS, stage(x, u, p), strict=True))
 
     def stage_hessian(self, x, u, p, lam_f, lam_c, sigma):
-        return self._stage_h.map(self.layout.N)(x, u, p, lam_f, lam_c, sigma)
+        return kernel(self._stage_h).map(self.layout.N)(x, u, p, lam_f, lam_c, sigma)
 
     def terminal(self, x, p) -> dict:
         return dict(zip(TERMINAL_BLOCKS, self._terminal(x, p), strict=True))

@@ -20,16 +20,18 @@ new chart centres). Speed: ``bench/bench_ocp.py``, docs/ocp.md.
 
 from __future__ import annotations
 
+import concurrent.futures
 import functools
 import threading
 import time
+import warnings
 
 import casadi as ca
 import numpy as np
 
 from symse3 import codegen, se3
 from symse3._checks import check_numeric, check_real
-from symse3.ocp import _stages, riccati, spline
+from symse3.ocp import _kernels, _stages, riccati, spline
 from symse3.ocp.spline import SplineResult
 
 __all__ = ["Planner"]
@@ -101,11 +103,51 @@ def _terminal_function() -> ca.Function:
     return ca.Function("spline_terminal", [x, pt], [x[:12] - pt, ca.SX(0)])
 
 
+def _library(N: int, M_bytes: bytes):
+    """The functions of :func:`_graph` to call now, and None or the future of faster ones: the
+    library generated for this N if it is in the cache (or built in this process), else the
+    graph on the stage kernels (compiled once per metric, whatever N: a new N compiles
+    nothing) while that library is built in a background thread."""
+    key = (N, M_bytes)
+    with _BUILDS_LOCK:
+        future = _BUILDS.get(key)
+        if future is None:
+            functions = _graph(N, M_bytes)
+            try:
+                lib = codegen.cached(functions, f"spline_planner_{N}")
+            except codegen.CompilerNotFound:
+                lib = None
+            if lib is None:
+                future = _BUILDER.submit(_compiled, functions, f"spline_planner_{N}")
+            else:
+                future = concurrent.futures.Future()
+                future.set_result(_calls(lib, functions))
+            _BUILDS[key] = future
+    if future.done():
+        return future.result(), None
+    return _on_kernels(N, M_bytes), future
+
+
+_BUILDS: dict = {}
+_BUILDS_LOCK = threading.Lock()
+_BUILDER = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="symse3-planner-build")
+
+
 @functools.cache
-def _functions(N: int, M_bytes: bytes) -> dict:
+def _on_kernels(N: int, M_bytes: bytes) -> dict:
+    """The functions of :func:`_graph` in CasADi's virtual machine on compiled stage kernels
+    (about three times slower than the library generated for N); the factorisation stays
+    casadi.DM between the calls (converting it would cost more than a chord step)."""
+    newton, chord, evaluate = _kernels.build(lambda compiled: _graph(N, M_bytes),
+                                             "spline_planner")
+    return {"newton": _kernels.numpy_function(newton, range(4, newton.n_out())),
+            "chord": _kernels.numpy_function(chord), "evaluate": _kernels.numpy_function(evaluate),
+            "quick": None, "functions": [newton, chord, evaluate]}
+
+
+def _graph(N: int, M_bytes: bytes) -> list[ca.Function]:
     """The Newton step (with its factorisation), the frozen-matrix (chord) step and the
-    evaluation of the stage spline problem of N intervals, generated to C in one library (or
-    CasADi's virtual machine without a compiler)."""
+    evaluation of the stage spline problem of N intervals."""
     M = np.frombuffer(M_bytes).reshape(6, 6)
     layout = _stages.Layout(N=N, nx=_NX, nu=_NU, ng=0, nt=_NT, nps=_NPS, npt=12)
     model = _stages.SXModel(_stage_function(M), _terminal_function(), layout,
@@ -131,7 +173,7 @@ def _functions(N: int, M_bytes: bytes) -> dict:
     F_old = ca.MX.sym("F_old", _NX, (_NX + _NU) * N)
     factors = [ca.MX.sym(n, factor.sparsity_out(4 + i)) for i, n in enumerate(riccati.FACTORS)]
     F_old_sp = ca.project(F_old, factor.sparsity_in(2))
-    change = _adjoint(F_sp).map(N)(F, F_old_sp, lam)
+    change = _kernels.kernel(_adjoint(F_sp)).map(N)(F, F_old_sp, lam)
     resolve = riccati.resolve_function(_NX, _NU, _NT, N, F_sp)
     chord = resolve(d(S["l_xu"]) + change, F_old_sp, gaps, *terminal, *factors)
     cost = ca.sum2(S["l"]) + T["l"]
@@ -145,7 +187,7 @@ def _functions(N: int, M_bytes: bytes) -> dict:
                     [*names, "F_old", *riccati.FACTORS], steps),
         ca.Function(f"spline_evaluate_{N}", [X, U, P, pt], [cost, infeasibility],
                     ["X", "U", "P", "pt"], ["cost", "infeasibility"])]
-    return _compiled(functions, f"spline_planner_{N}")
+    return functions
 
 
 def _compiled(functions: list[ca.Function], name: str) -> dict:
@@ -156,12 +198,16 @@ def _compiled(functions: list[ca.Function], name: str) -> dict:
     try:
         lib = codegen.build(functions, name, quick=True)
     except codegen.CompilerNotFound:
-        calls, lib = riccati.compiled(functions, name), None
-    else:
-        calls = [codegen.CFunction(lib.library, f) for f in functions]
-    quick = lib if lib is not None and lib.optimised is not None else None
-    return {**dict(zip(("newton", "chord", "evaluate"), calls, strict=True)), "quick": quick,
-            "functions": functions}
+        calls = riccati.compiled(functions, name)
+        return {**dict(zip(("newton", "chord", "evaluate"), calls, strict=True)),
+                "quick": None, "functions": functions}
+    return _calls(lib, functions)
+
+
+def _calls(lib, functions) -> dict:
+    calls = [codegen.CFunction(lib.library, f) for f in functions]
+    return {**dict(zip(("newton", "chord", "evaluate"), calls, strict=True)),
+            "quick": lib if lib.optimised is not None else None, "functions": functions}
 
 
 def _slow_contraction(size: float, last: float, tol: float) -> bool:
@@ -216,10 +262,13 @@ class Planner:
     ``rho``: weight of the augmented term of the terminal constraints (scaled by N / T).
 
     A Planner holds its warm start: give each thread (each control loop) its own; calls on one
-    Planner from several threads are serialised. The generated code is built on construction
-    (once per N and metric, cached on disk). A new N is compiled quickly (-O0: seconds, its
-    calls about 3.5 times slower) and optimised by a background process; the Planner moves to
-    the optimised library by itself as soon as it lands (within a minute on 2 cores).
+    Planner from several threads are serialised. Its code: the library generated for N and
+    the metric (cached on disk); for an N whose library is not in the cache, the horizon loop
+    in CasADi's virtual machine on the stage kernels (compiled once per metric, whatever N:
+    a new N compiles nothing before its first solution, about 2 s from ``import``; warm calls
+    about three times slower) while that library is built in the background (-O0 in a thread,
+    then optimised by a background process); the Planner moves to each as it lands (within a
+    minute on 2 cores).
 
     Parameters
     ----------
@@ -256,10 +305,10 @@ class Planner:
         self.tol, self.max_iter = check_real(tol, "tol"), int(max_iter)
         self.rho, self.recentre = check_real(rho, "rho"), check_real(recentre, "recentre")
         t0 = time.perf_counter()
-        lib = _functions(self.N, np.ascontiguousarray(self.metric.M, dtype=float).tobytes())
+        lib, self._pending = _library(
+            self.N, np.ascontiguousarray(self.metric.M, dtype=float).tobytes())
         self.build_time = time.perf_counter() - t0
-        self._newton, self._chord, self._evaluate = lib["newton"], lib["chord"], lib["evaluate"]
-        self._quick, self._functions = lib["quick"], lib["functions"]
+        self._use(lib)
         self._state = None       # charts, nodes, multipliers, factorisation of the last call
         self._lock = threading.Lock()
 
@@ -285,9 +334,24 @@ class Planner:
             self._upgrade()
             return self._solve(g0, X0, gf, Xf, T)
 
+    def _use(self, lib: dict) -> None:
+        self._newton, self._chord, self._evaluate = lib["newton"], lib["chord"], lib["evaluate"]
+        self._quick, self._functions = lib["quick"], lib["functions"]
+
     def _upgrade(self) -> None:
-        """After a quick first build: the optimised library, once its background compile has
-        landed (the same functions, so the warm start and the factorisation carry over)."""
+        """Faster code once it is there: the library generated for N once its background
+        build has finished (from the stage kernels), then, after a quick build, the optimised
+        library once its compile has landed (the same functions, so the warm start and the
+        factorisation carry over)."""
+        if self._pending is not None and self._pending.done():
+            pending, self._pending = self._pending, None
+            try:
+                self._use(pending.result())
+            except (codegen.CompileError, codegen.LoadError, OSError) as err:
+                warnings.warn(f"symse3: the Planner stays on its stage kernels: {err}",
+                              RuntimeWarning, stacklevel=3)
+            if self._state is not None and self._state["factors"] is not None:
+                self._state["factors"] = [np.array(f) for f in self._state["factors"]]
         if self._quick is None:
             return
         lib = self._quick.upgraded()

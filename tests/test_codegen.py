@@ -234,6 +234,31 @@ def test_large_sources_compile_at_a_lower_optimisation_level():
     assert [f for f in small if f != "-O3"] == [f for f in large if f != codegen.LARGE_OPT]
 
 
+def test_cached_finds_an_optimised_library_without_compiling(fresh_cache, monkeypatch):
+    """codegen.cached: None (and nothing compiled or written) until build has put the
+    optimised library in the cache; then that library, loaded, with the same values; None
+    again when the cached library is damaged, or for a quick build's -O0 library."""
+    f = se3.exp.function()
+    x = ca.DM([0.3, -2.0, 1.1, 0.5, 0.2, -0.7])
+    with monkeypatch.context() as m:
+        m.setattr(codegen, "_compile", lambda *args: pytest.fail("compiled"))
+        assert codegen.cached([f], "lookup") is None
+    assert not list(fresh_cache.glob("lookup-*"))
+    built = codegen.build([f], "lookup")
+    found = codegen.cached(f, "lookup")
+    assert found.library == built.library and found.c_file == built.c_file
+    assert np.max(np.abs(found[f.name()](x).full() - f(x).full())) < 1e-14
+    damaged = built.library.with_suffix(".damaged")   # a new file: the loaded one stays mapped
+    damaged.write_bytes(built.library.read_bytes()[:1000])
+    damaged.replace(built.library)
+    assert codegen.cached([f], "lookup") is None
+    monkeypatch.setattr(codegen, "QUICK_SOURCE", 0)
+    monkeypatch.setattr(codegen, "_optimise_later", lambda *args: True)   # never lands
+    g = so3.exp.function()
+    assert codegen.build([g], "lookup_quick", quick=True).optimised is not None
+    assert codegen.cached([g], "lookup_quick") is None
+
+
 def test_quick_build_serves_now_and_leaves_the_optimised_one_to_the_background(
         fresh_cache, monkeypatch):
     """build(quick=True) with no optimised library in the cache: a -O0 library now (the same

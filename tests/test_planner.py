@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 
-from symse3 import se3
+from symse3 import codegen, se3
 from symse3.ocp import Planner, acceleration_cost, riccati, solve_spline
 from symse3.ocp import planner as planner_module
 from symse3.ocp.trajectory import SplineCurve
@@ -159,27 +159,36 @@ def test_planners_in_threads_are_independent():
     assert out == serial
 
 
-def test_a_new_N_starts_on_a_quick_build_and_moves_to_the_optimised_one(tmp_path, monkeypatch):
-    """A Planner for an N not in the cache runs on a -O0 build at once and switches to the
-    optimised library when the background compile lands, keeping its warm start: the same
-    optimum as a Planner built optimised."""
+def test_a_new_N_starts_on_the_stage_kernels_and_moves_to_its_own_library(tmp_path,
+                                                                          monkeypatch):
+    """A Planner for an N whose library is not in the cache compiles nothing for it: it runs
+    the horizon in CasADi's virtual machine on the stage kernels (compiled once per metric)
+    while the library generated for N is built in the background (a -O0 build, then the
+    optimised one), and moves to each as it lands, keeping its warm start and factorisation:
+    the same optimum throughout, and as a Planner built on the optimised library."""
     monkeypatch.setenv("SYMSE3_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(planner_module, "_BUILDS", {})
     N, goal = 6, se3.exp([0.0, 0.3, 1.0, 1.0, 0.2, 0.0])
     planner = Planner(N=N)
-    assert planner._quick is not None
+    assert planner._pending is not None and planner._quick is None
+    assert not isinstance(planner._newton, codegen.CFunction)
     first = planner.solve(np.eye(4), np.zeros(6), goal, np.zeros(6), T=1.0)
+    planner._pending.result(timeout=240)
+    moved = goal @ se3.exp([0, 0, 0, 0.01, 0, 0])
+    second = planner.solve(np.eye(4), np.zeros(6), moved, np.zeros(6), T=1.0)
+    assert isinstance(planner._newton, codegen.CFunction) and second.stats["chord_steps"] > 0
+    assert planner._quick is not None
     deadline = time.monotonic() + 240
     while not planner._quick.optimised.exists():
         assert time.monotonic() < deadline, "the background compile did not finish"
         time.sleep(0.2)
-    moved = goal @ se3.exp([0, 0, 0, 0.01, 0, 0])
-    again = planner.solve(np.eye(4), np.zeros(6), moved, np.zeros(6), T=1.0)
+    again = planner.solve(np.eye(4), np.zeros(6), goal, np.zeros(6), T=1.0)
     assert planner._quick is None and again.stats["solver"] == "riccati"
-    planner_module._functions.cache_clear()       # a new Planner: the optimised library
+    monkeypatch.setattr(planner_module, "_BUILDS", {})  # a new Planner: the optimised library
     reference = Planner(N=N)
-    assert reference._quick is None
-    reference.solve(np.eye(4), np.zeros(6), goal, np.zeros(6), T=1.0)
-    expected = reference.solve(np.eye(4), np.zeros(6), moved, np.zeros(6), T=1.0)
-    assert abs(first.cost - reference.solve(np.eye(4), np.zeros(6), goal, np.zeros(6),
-                                            T=1.0).cost) < 1e-9 * first.cost
+    assert reference._pending is None and reference._quick is None
+    expected = reference.solve(np.eye(4), np.zeros(6), goal, np.zeros(6), T=1.0)
+    assert abs(first.cost - expected.cost) < 1e-9 * expected.cost
     assert abs(again.cost - expected.cost) < 1e-9 * expected.cost
+    assert abs(second.cost - reference.solve(np.eye(4), np.zeros(6), moved, np.zeros(6),
+                                             T=1.0).cost) < 1e-9 * second.cost

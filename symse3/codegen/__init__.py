@@ -59,7 +59,7 @@ from symse3.codegen.compiler import (
     native_target,
 )
 
-__all__ = ["build", "batch", "generate", "optimised", "CompiledLibrary", "CFunction",
+__all__ = ["build", "cached", "batch", "generate", "optimised", "CompiledLibrary", "CFunction",
            "BatchFunction",
            "CompilerNotFound", "CompileError", "LoadError", "CacheWarning", "cache_dir",
            "find_compiler", "compile_flags", "native_target", "CFLAGS", "NATIVE",
@@ -245,6 +245,26 @@ def build(functions, name: str, directory=None, native: bool = True,
                 raise
             # the folder was deleted while the compiler ran ("delete the cache at any time"):
             # build once more
+
+
+def cached(functions, name: str, native: bool = True) -> CompiledLibrary | None:
+    """The optimised library that :func:`build` would return for ``functions``, loaded, if it
+    is in the cache already; else None (nothing is compiled: a caller can serve its calls
+    otherwise meanwhile and build in the background)."""
+    functions = [functions] if isinstance(functions, ca.Function) else list(functions)
+    cc = find_compiler()
+    with tempfile.TemporaryDirectory() as tmp:
+        c_tmp, h_tmp = generate(functions, name, Path(tmp))
+        files = {c_tmp.name: c_tmp.read_bytes(), h_tmp.name: h_tmp.read_bytes()}
+    flags = compile_flags(cc, native, sum(map(len, files.values())))
+    out, library = _place(name, files, cc, flags, None, cache_dir())
+    if not library.exists() or _cache.damage(library) is not None:
+        return None
+    try:
+        loaded = _load(functions, library)
+    except RuntimeError:
+        return None
+    return CompiledLibrary(name, out / c_tmp.name, out / h_tmp.name, library, loaded)
 
 
 @contextlib.contextmanager
