@@ -118,7 +118,7 @@ def _library(N: int, M_bytes: bytes):
             except codegen.CompilerNotFound:
                 lib = None
             if lib is None:
-                future = _BUILDER.submit(_compiled, functions, f"spline_planner_{N}")
+                future = _in_background(_compiled, functions, f"spline_planner_{N}")
             else:
                 future = concurrent.futures.Future()
                 future.set_result(_calls(lib, functions))
@@ -130,7 +130,21 @@ def _library(N: int, M_bytes: bytes):
 
 _BUILDS: dict = {}
 _BUILDS_LOCK = threading.Lock()
-_BUILDER = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="symse3-planner-build")
+
+
+def _in_background(function, *args) -> concurrent.futures.Future:
+    """``function(*args)`` in a daemon thread: a process that is done does not wait for the
+    build at exit (the cache's entry lock and staged files survive an interrupted build)."""
+    future = concurrent.futures.Future()
+
+    def run():
+        try:
+            future.set_result(function(*args))
+        except BaseException as err:  # noqa: BLE001 (delivered to the caller)
+            future.set_exception(err)
+
+    threading.Thread(target=run, name="symse3-planner-build", daemon=True).start()
+    return future
 
 
 @functools.cache
