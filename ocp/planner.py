@@ -107,7 +107,8 @@ def _library(N: int, M_bytes: bytes):
     """The functions of :func:`_graph` to call now, and None or the future of faster ones: the
     library generated for this N if it is in the cache (or built in this process), else the
     graph on the stage kernels (compiled once per metric, whatever N: a new N compiles
-    nothing) while that library is built in a background thread."""
+    nothing) while that library is built in a background thread; without quick builds
+    (:func:`symse3.codegen.optimised`, for timed code) the library, built here."""
     key = (N, M_bytes)
     with _BUILDS_LOCK:
         future = _BUILDS.get(key)
@@ -117,11 +118,12 @@ def _library(N: int, M_bytes: bytes):
                 lib = codegen.cached(functions, f"spline_planner_{N}")
             except codegen.CompilerNotFound:
                 lib = None
-            if lib is None:
+            if lib is None and codegen.quick_builds():
                 future = _in_background(_compiled, functions, f"spline_planner_{N}")
-            else:
+            else:       # in the cache, or for timed code (no quick builds): built here
                 future = concurrent.futures.Future()
-                future.set_result(_calls(lib, functions))
+                future.set_result(_calls(lib, functions) if lib is not None
+                                  else _compiled(functions, f"spline_planner_{N}"))
             _BUILDS[key] = future
     if future.done():
         return future.result(), None

@@ -192,3 +192,7 @@ def test_a_new_N_starts_on_the_stage_kernels_and_moves_to_its_own_library(tmp_pa
     assert abs(again.cost - expected.cost) < 1e-9 * expected.cost
     assert abs(second.cost - reference.solve(np.eye(4), np.zeros(6), moved, np.zeros(6),
                                              T=1.0).cost) < 1e-9 * second.cost
+    with codegen.optimised():     # timed code: a new N waits for its optimised library
+        timed = Planner(N=5)
+    assert timed._pending is None and timed._quick is None
+    assert isinstance(timed._newton, codegen.CFunction)

@@ -59,8 +59,8 @@ from symse3.codegen.compiler import (
     native_target,
 )
 
-__all__ = ["build", "cached", "batch", "generate", "optimised", "CompiledLibrary", "CFunction",
-           "BatchFunction",
+__all__ = ["build", "cached", "quick_builds", "batch", "generate", "optimised",
+           "CompiledLibrary", "CFunction", "BatchFunction",
            "CompilerNotFound", "CompileError", "LoadError", "CacheWarning", "cache_dir",
            "find_compiler", "compile_flags", "native_target", "CFLAGS", "NATIVE",
            "NO_INTERPOSITION", "LARGE_SOURCE", "LARGE_OPT", "QUICK_SOURCE", "QUICK_OPT"]
@@ -225,7 +225,7 @@ def build(functions, name: str, directory=None, native: bool = True,
     out, library = _place(name, files, cc, flags, directory, root)
     sources = {out / file: data for file, data in files.items()}
     optimised = None
-    if (quick and os.environ.get("SYMSE3_QUICK", "1") != "0" and root is not None
+    if (quick and quick_builds() and root is not None
             and size > QUICK_SOURCE and not library.exists()
             and _optimise_later(cc, flags, sources, library)):
         flags, optimised = compile_flags(cc, native, size, quick=True), library
@@ -265,6 +265,12 @@ def cached(functions, name: str, native: bool = True) -> CompiledLibrary | None:
     except RuntimeError:
         return None
     return CompiledLibrary(name, out / c_tmp.name, out / h_tmp.name, library, loaded)
+
+
+def quick_builds() -> bool:
+    """Whether quick builds are on (``build(quick=True)``; off under ``SYMSE3_QUICK=0`` and
+    within :func:`optimised`)."""
+    return os.environ.get("SYMSE3_QUICK", "1") != "0"
 
 
 @contextlib.contextmanager
