@@ -5,22 +5,24 @@ Mehrotra's predictor-corrector of the warm re-solves has no globalisation. From 
 the optimum each iteration here is instead
 
 * the Newton step of the barrier problem for a fixed mu (one Riccati factorisation, with
-  ``gamma`` at mu; the Hessian regularised by delta until it succeeds, the inertia correction),
-  cut by the fraction-to-boundary rule ``tau = max(0.99, 1 - mu)``, the bound duals by their
-  own step size;
+  ``gamma`` at mu; the Hessian regularised by delta until it succeeds, the inertia correction,
+  delta raised as IPOPT first raises it), cut by the fraction-to-boundary rule
+  ``tau = max(0.99, 1 - mu)``, the bound duals by their own step size;
 * a backtracking line search with IPOPT's filter on ``theta`` (the l1 norm of the gaps, the
   terminal equalities and the slack equations) and the barrier objective
   ``phi = l - mu sum log s``: Armijo's condition on phi when theta is small and the step a
   descent direction of phi, else a sufficient decrease of theta or of phi (the filter then
   remembers the point);
 * mu falls (``mu <- max(mu_min, min(0.2 mu, mu^1.5))``, as many times as the test allows)
-  once the barrier problem's error is below ``kappa mu``, and the filter starts again; bound
+  once the barrier problem's error is below ``kappa mu`` (the step for the new mu a re-solve
+  with the same factorisation: Sigma does not depend on mu), and the filter starts again; bound
   duals stay within ``[mu / (k s), k mu / s]`` (k = 1e10). IPOPT's kappa is 10; here it is
   100, which solves each barrier problem more loosely (measured, N = 40, from the IK start: on
-  the report's 50 tasks, seed 2003, kappa = 10, 100, 1000 converge on 35, 35, 32 in 61, 54,
+  the report's 50 tasks, seed 2003, kappa = 10, 100, 1000 converged on 35, 35, 32 in 61, 54,
   67 s including the failures, IPOPT on 41; on the 50 tasks of seed 0 on 39, 42, 41 of
-  IPOPT's 45; the paper's task takes 43, 28, 18 iterations: 1000 decreases mu while the
-  iterate is still infeasible, and then stalls near the bounds).
+  IPOPT's 45; the paper's task took 43, 28, 18 iterations: 1000 decreases mu while the
+  iterate is still infeasible, and then stalls near the bounds; measured before the retries,
+  the regularisation schedule and the re-solve for a new mu).
 
 As IPOPT: bounded state components start pushed inside their bounds, the bound duals at 1, the
 slacks at the distance to the bounds (at least 1e-2), mu at 0.1. Where the filter accepts no
@@ -31,9 +33,9 @@ IPOPT. The terminal equalities' augmented term (:mod:`symse3.ocp.riccati`) is
 directions far from the optimum, where the Hessian is indefinite (on the first 20 tasks of
 seed 0, 15 converged with 1e2, 17 with 1e4 or 1e6).
 
-Each iteration is two casadi.Functions on the stage kernels: the direction (with the errors and
-the merit terms at the current point) and the merit at a trial point; Python keeps the scalars
-of the line search.
+Each iteration is casadi.Functions on the stage kernels: the direction (with the errors, the
+merit terms at the current point and the factorisation), the merit at each trial point, the
+step; Python keeps the scalars of the line search.
 """
 
 from __future__ import annotations
@@ -331,11 +333,10 @@ class _Filter:
     def acceptable(self, theta: float, phi: float) -> bool:
         return all(theta < t or phi < f for t, f in self.entries)
 
-    def step(self, ip, point, out, merit, mu: float):
+    def step(self, ip, point, out, merit, mu: float) -> float | None:
         """The accepted step size, or None (no trial point acceptable down to alpha_min)."""
         l0, B0, th0, slope, ds_s = merit
-        self.reference = th0, l0 + mu * B0, slope - mu * ds_s
-        D = self.reference[2]
+        phi0, D = l0 + mu * B0, slope - mu * ds_s
         gt, gp = self._GAMMA_THETA, self._GAMMA_PHI
         alpha_min = 1e-10
         if D < 0:
@@ -344,26 +345,18 @@ class _Filter:
         alpha = float(out["alpha"].full().ravel()[0])
         while alpha >= alpha_min:
             l, B, th = (float(v) for v in ip._merit_dm(_trial(point, out, alpha)))
-            if self._accepts(th, l + mu * B, alpha):
-                return alpha
+            phi = l + mu * B
+            if np.isfinite(phi + th) and self.acceptable(th, phi):
+                switching = D < 0 and alpha * (-D) ** self._S_PHI > self._DELTA * th0 ** \
+                    self._S_THETA
+                if switching and th0 <= self.theta_min:
+                    if phi <= phi0 + _ETA * alpha * D:      # an f-type step: no filter entry
+                        return alpha
+                elif th <= (1 - gt) * th0 or phi <= phi0 - gp * th0:
+                    self.entries.append(((1 - gt) * th0, phi0 - gp * th0))
+                    return alpha
             alpha *= 0.5
         return None
-
-    def _accepts(self, th: float, phi: float, alpha: float) -> bool:
-        """IPOPT's acceptance test of a trial point (theta, phi) at step size alpha (against
-        the current point's theta, phi and directional derivative D); an h-type step enters
-        the filter."""
-        th0, phi0, D = self.reference
-        if not (np.isfinite(phi + th) and self.acceptable(th, phi)):
-            return False
-        gt, gp = self._GAMMA_THETA, self._GAMMA_PHI
-        switching = D < 0 and alpha * (-D) ** self._S_PHI > self._DELTA * th0 ** self._S_THETA
-        if switching and th0 <= self.theta_min:
-            return phi <= phi0 + _ETA * alpha * D      # an f-type step: no filter entry
-        if th <= (1 - gt) * th0 or phi <= phi0 - gp * th0:
-            self.entries.append(((1 - gt) * th0, phi0 - gp * th0))
-            return True
-        return False
 
 
 def _trial(point, out, alpha: float) -> list:
