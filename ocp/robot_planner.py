@@ -64,8 +64,8 @@ class RobotPlanner:
         (:func:`~symse3.ocp.solve_robot_motion`, the default) or by the interior point from the
         same guess with IPOPT's globalisation (:mod:`symse3.ocp._cold_start`; it waits for the
         interior point's build), IPOPT taking over when it does not converge. Both reach a
-        local optimum: on the report's 50 study tasks it converges on 38 of the 41 that IPOPT
-        solves from that guess, on 34 to the same one (docs/ocp.md).
+        local optimum: on the report's 50 study tasks it converges on 37 of the 41 that IPOPT
+        solves from that guess, on 33 to the same one (docs/ocp.md).
     specialised : bool
         How the interior point is compiled. False (default): its stage kernels once per robot
         and metric, for every N (in the background during the first call; with an empty cache
