@@ -62,8 +62,9 @@ class RobotPlanner:
     cold : {"ipopt", "interior-point"}
         How a call without a warm start (the first, or after :meth:`reset`) is solved: by IPOPT
         (:func:`~symse3.ocp.solve_robot_motion`, the default) or by the interior point from the
-        same guess with IPOPT's globalisation (:mod:`symse3.ocp._cold_start`; it waits for the
-        interior point's build), IPOPT taking over when it does not converge. Both reach a
+        same guess with IPOPT's globalisation (:mod:`symse3.ocp._cold_start`; IPOPT still
+        solves a cold call made before the interior point is built, rather than wait for it),
+        IPOPT taking over when it does not converge. Both reach a
         local optimum: on the report's 50 study tasks it converges on 37 of the 41 that IPOPT
         solves from that guess, on 33 to the same one (docs/ocp.md).
     specialised : bool
@@ -151,7 +152,9 @@ class RobotPlanner:
         _robot.check_start(self.robot, q0, dq0, self.limits)  # as a fresh planner (IPOPT) does
         check_reach(self.robot, gf, self.limits)
         with self._lock:
-            if self._last is not None or self.cold == "interior-point":
+            # a cold call does not wait for the interior point's build: IPOPT meanwhile
+            cold_ip = self.cold == "interior-point" and self._building.done()
+            if self._last is not None or cold_ip:
                 motion = self._interior(q0, dq0, gf, Xf, T)
                 if motion is not None:
                     return motion

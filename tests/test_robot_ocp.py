@@ -190,6 +190,7 @@ def test_a_cold_interior_point_reaches_ipopts_optimum(tight, task):
     the torque refinement rounds warm from there; it reaches IPOPT's optimum (measured: 2.6e-9
     relative in J, the limits binding, 4 rounds) with every limit held and the goal reached."""
     planner = RobotPlanner(tight, N=24, cold="interior-point")
+    planner.ip                                        # built (before, IPOPT solves cold calls)
     cold = planner.solve(Q0, task[0], T, Xf=task[1])
     assert cold.stats["solver"] == "interior-point" and cold.stats["rounds"] > 1
     ref = solve_robot_motion(tight, Q0, task[0], T, N=24, Xf=task[1])
@@ -206,6 +207,32 @@ def test_a_cold_interior_point_reaches_ipopts_optimum(tight, task):
     assert again.stats["solver"] == "interior-point" and abs(again.J - cold.J) <= 1e-12 * cold.J
 
 
+def test_a_cold_call_before_the_interior_point_is_built_goes_through_ipopt(tight, task,
+                                                                         monkeypatch):
+    """``cold="interior-point"`` does not make a first call wait for the interior point's
+    build: while it is being built, IPOPT solves the call (and the next cold call, the build
+    done, is the interior point's)."""
+    import threading
+
+    release = threading.Event()
+    original = RobotPlanner._interior_point
+
+    def slow(self, specialised):
+        release.wait(60)
+        return original(self, specialised)
+
+    monkeypatch.setattr(RobotPlanner, "_interior_point", slow)
+    planner = RobotPlanner(tight, N=24, cold="interior-point")
+    solving = threading.Timer(0.5, release.set)     # the build ends while IPOPT runs
+    solving.start()
+    first = planner.solve(Q0, task[0], T, Xf=task[1])
+    assert first.stats["solver"] == "ipopt" and first.stats["success"]
+    planner.reset()
+    again = planner.solve(Q0, task[0], T, Xf=task[1])
+    assert again.stats["solver"] == "interior-point"
+    assert abs(again.J - first.J) <= 1e-7 * first.J
+
+
 def test_a_cold_interior_point_that_finds_no_step_falls_back_to_ipopt(tight, task,
                                                                       monkeypatch):
     """Where IPOPT would start its restoration phase (no step size acceptable to the filter),
@@ -214,6 +241,7 @@ def test_a_cold_interior_point_that_finds_no_step_falls_back_to_ipopt(tight, tas
 
     monkeypatch.setattr(_cold_start._Filter, "step", lambda *args: None)
     planner = RobotPlanner(tight, N=24, cold="interior-point")
+    planner.ip                                        # built: the interior point is tried
     motion = planner.solve(Q0, task[0], T, Xf=task[1])
     assert motion.stats["solver"] == "ipopt" and motion.stats["success"]
 
