@@ -98,17 +98,18 @@ def _margins(robot, traj: JointTrajectory, top, bottom) -> dict:
                                  bottom.min(axis=0) + robot.effort_limit)}
 
 
-def tighten(traj: JointTrajectory, hi: np.ndarray, lo: np.ndarray, peaks=None) -> bool:
+def tighten(traj: JointTrajectory, hi: np.ndarray, lo: np.ndarray, peaks=None,
+            gain: float = 1.0) -> bool:
     """Tighten the torque bounds ``hi``, ``lo`` (2N + 1, n) at the check points around every
-    excess of the continuous torque over its limit (``peaks``: :func:`torque_peaks` of traj);
-    False if there is none above 1e-7 N m (nothing changed)."""
+    excess of the continuous torque over its limit (``peaks``: :func:`torque_peaks` of traj)
+    by ``gain`` times the excess; False if there is none above 1e-7 N m (nothing changed)."""
     limit = traj.robot.effort_limit
     top, bottom = torque_peaks(traj) if peaks is None else peaks
     over_hi, over_lo = top - limit, -limit - bottom
     if max(over_hi.max(), over_lo.max()) <= _REFINE_TOL:
         return False
     for margin, over in ((hi, over_hi), (lo, over_lo)):
-        bump = np.maximum(over, 0.0) + np.where(over > 0, _REFINE_TOL, 0.0)
+        bump = gain * np.maximum(over, 0.0) + np.where(over > 0, _REFINE_TOL, 0.0)
         margin[:-1] += bump          # the check points that bracket each span
         margin[1:] += bump
     return True

@@ -34,6 +34,12 @@ __all__ = ["RobotPlanner"]
 #: solution, or from IPOPT's multipliers). Measured on the paper robot: 1e-6 took 4-5
 #: iterations, 1e-7 and 1e-8 3-4, 1e-9 up to 6 (too close to the boundary).
 _MU_WARM = 1e-8
+#: A warm call tightens the torque bounds by this times each excess (a cold one by the excess,
+#: as solve_robot_motion does): each round's excess is 0.2-0.3 of the last one's, so bumps of
+#: the excess alone take 2-6 rounds of 2-3 iterations on the tests' tightened robot, 1.5 times
+#: 1-3 (8 receding calls: 1.19 s against 0.58 s), the torque then up to 1.2e-5 N m inside its
+#: limit instead of on it (J 5e-6 relative higher).
+_WARM_GAIN = 1.5
 
 
 class RobotPlanner:
@@ -211,8 +217,9 @@ class RobotPlanner:
 
     def _interior(self, q0, dq0, gf, Xf, T):
         t0 = time.perf_counter()
-        out = None
+        out, gain = None, 1.0
         if self._last is not None:
+            gain = _WARM_GAIN
             X, U, duals, hi, lo = self._warm_start(q0, dq0)
             P, pt, bounds = self._problem_data(q0, dq0, gf, Xf, T, hi, lo)
             if duals is None:
@@ -235,7 +242,7 @@ class RobotPlanner:
             X, U, duals = out["X"], out["U"], out["duals"]
             traj = _robot._trajectory(self.robot, times, X.T, U.T)
             peaks = _robot.torque_peaks(traj)
-            if not self.limits or not _robot.tighten(traj, hi, lo, peaks):
+            if not self.limits or not _robot.tighten(traj, hi, lo, peaks, gain):
                 break
             P, pt, bounds = self._problem_data(q0, dq0, gf, Xf, T, hi, lo)
             out = None

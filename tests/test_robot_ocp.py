@@ -165,6 +165,30 @@ def test_planner_re_solves_to_the_ipopt_optimum(planner, tight, limited, task):
         assert fast.margins[kind].min() > -1e-6
 
 
+def test_tighten_bumps_the_check_points_around_each_excess_by_gain_times_it():
+    """The torque bounds move by gain x the excess (+ 1e-7 N m) at the two check points that
+    bracket each span over the limit, nothing where the torque is within it; none above 1e-7
+    N m: False and no change."""
+    import types
+
+    from symse3.ocp import _robot_limits
+
+    traj = types.SimpleNamespace(robot=types.SimpleNamespace(effort_limit=np.array([10.0, 5.0])))
+    top = np.array([[10.2, 4.0], [9.0, 4.0], [9.0, 5.1]])        # 3 spans, 2 joints
+    bottom = np.array([[-9.0, -4.0], [-10.5, -4.0], [-9.0, -4.0]])
+    for gain in (1.0, 1.5):
+        hi, lo = np.zeros((4, 2)), np.zeros((4, 2))
+        assert _robot_limits.tighten(traj, hi, lo, (top, bottom), gain)
+        b = _robot_limits._REFINE_TOL
+        assert np.allclose(hi, [[gain * 0.2 + b, 0], [gain * 0.2 + b, 0],
+                                [0, gain * 0.1 + b], [0, gain * 0.1 + b]])
+        assert np.allclose(lo, [[0, 0], [gain * 0.5 + b, 0], [gain * 0.5 + b, 0], [0, 0]])
+    hi, lo = np.zeros((4, 2)), np.zeros((4, 2))
+    within = (np.minimum(top, [10.0, 5.0]), np.maximum(bottom, [-10.0, -5.0]))
+    assert not _robot_limits.tighten(traj, hi, lo, within, 1.5)
+    assert not hi.any() and not lo.any()
+
+
 def test_a_new_horizon_compiles_nothing(planner, tight, task, monkeypatch):
     """The interior point's C is compiled per robot, not per N: with the N = 60 planner built,
     a planner for another N runs (IPOPT's first call, then the interior point) with the C
