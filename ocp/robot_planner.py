@@ -10,7 +10,8 @@ warm-started from the previous solution and its multipliers. The first call goes
 ``cold="interior-point"``, through the same interior point from IPOPT's guess and with IPOPT's
 globalisation (:mod:`symse3.ocp._cold_start`); any call the interior point does not finish goes
 through IPOPT. The torque tightenings between check points are kept from call to call and
-refined as in :func:`symse3.ocp.solve_robot_motion`.
+refined as in :func:`symse3.ocp.solve_robot_motion` (a warm call by 1.5 times each excess:
+:data:`_WARM_GAIN`).
 """
 
 from __future__ import annotations
