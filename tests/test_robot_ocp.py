@@ -214,7 +214,7 @@ def test_a_cold_interior_point_reaches_ipopts_optimum(tight, task):
     the torque refinement rounds warm from there; it reaches IPOPT's optimum (measured: 2.6e-9
     relative in J, the limits binding, 4 rounds) with every limit held and the goal reached."""
     planner = RobotPlanner(tight, N=24, cold="interior-point")
-    planner.ip                                        # built (before, IPOPT solves cold calls)
+    assert planner.build_time > 0                     # built (before, IPOPT solves cold calls)
     cold = planner.solve(Q0, task[0], T, Xf=task[1])
     assert cold.stats["solver"] == "interior-point" and cold.stats["rounds"] > 1
     ref = solve_robot_motion(tight, Q0, task[0], T, N=24, Xf=task[1])
@@ -265,7 +265,7 @@ def test_a_cold_interior_point_that_finds_no_step_falls_back_to_ipopt(tight, tas
 
     monkeypatch.setattr(_cold_start._Filter, "step", lambda *args: None)
     planner = RobotPlanner(tight, N=24, cold="interior-point")
-    planner.ip                                        # built: the interior point is tried
+    assert planner.build_time > 0                     # built: the interior point is tried
     motion = planner.solve(Q0, task[0], T, Xf=task[1])
     assert motion.stats["solver"] == "ipopt" and motion.stats["success"]
 
