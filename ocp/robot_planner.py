@@ -38,8 +38,8 @@ _MU_WARM = 1e-8
 #: A warm call tightens the torque bounds by this times each excess (a cold one by the excess,
 #: as solve_robot_motion does): each round's excess is 0.2-0.3 of the last one's, so bumps of
 #: the excess alone take 2-6 rounds of 2-3 iterations on the tests' tightened robot, 1.5 times
-#: 1-3 (8 receding calls: 1.19 s against 0.58 s), the torque then up to 1.2e-5 N m inside its
-#: limit instead of on it (J 5e-6 relative higher).
+#: 1-3 (16 receding calls, N = 60: 104 ms in the median against 152 ms), the torque then up to
+#: about 1e-5 N m inside its limit instead of on it (J about 5e-6 relative higher).
 _WARM_GAIN = 1.5
 
 
