@@ -85,7 +85,7 @@ def _probe(parts) -> ca.MX:
     """A number that is finite if and only if every entry of ``parts`` is (their sum: CasADi
     folds ``0 * x`` and ``x - x`` to 0 when the graph is built, so no product with zero can
     carry a NaN; the step sizes, whose ``fmin`` would skip one, are among the parts)."""
-    return _total([p for p in parts if p.numel()])
+    return _total(parts)
 
 
 def _largest(parts) -> ca.MX:
